@@ -1,0 +1,1 @@
+"""Hydra configuration tree of wbtm, shipped inside the package as ``wbtm.conf``."""
