@@ -1,0 +1,7 @@
+# wbtm-bench: figures and same-run ratios of every suite (models, hmm, features, sim, runtime).
+defaults:
+  - bench_schema
+  - _self_
+suites: []
+quick: false
+threads: 0

@@ -1,0 +1,49 @@
+"""Turning composed Hydra configs into the package's frozen spec dataclasses, with clear errors.
+
+Every config group (``conf/data``, ``conf/model``...) has a spec dataclass in the package that
+owns it; the CLI converts each group with :func:`to_spec` before any work starts, so a misspelt
+key or a wrong type is reported with its full path, the expected and the found value.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any, TypeVar
+
+from omegaconf import DictConfig, OmegaConf
+from omegaconf.errors import OmegaConfBaseException
+
+__all__ = ["ConfigError", "to_spec", "spec_to_dict"]
+
+T = TypeVar("T")
+
+
+class ConfigError(ValueError):
+    """A configuration value is missing, misspelt, of the wrong type or out of range."""
+
+
+def to_spec(node: Any, cls: type[T], where: str) -> T:
+    """Validate config ``node`` against dataclass ``cls``; ``where`` names it (e.g. ``model``).
+
+    Unknown keys, wrong types and missing mandatory values (``???``) raise :class:`ConfigError`.
+    The dataclass's ``__post_init__`` may raise ``ValueError`` for out-of-range values; that is
+    reported the same way.
+    """
+    if node is None:
+        node = {}
+    if not isinstance(node, (dict, DictConfig)):
+        raise ConfigError(f"{where}: expected a mapping of settings, found {node!r}")
+    try:
+        merged = OmegaConf.merge(OmegaConf.structured(cls), node)
+        return OmegaConf.to_object(merged)  # type: ignore[return-value]
+    except OmegaConfBaseException as exc:
+        msg = str(exc).split("\n")[0]
+        key = getattr(exc, "full_key", None)
+        raise ConfigError(f"{where}{'.' + key if key else ''}: {msg}") from None
+    except ValueError as exc:  # range checks in __post_init__
+        raise ConfigError(f"{where}: {exc}") from None
+
+
+def spec_to_dict(spec: Any) -> dict[str, Any]:
+    """A spec dataclass as a plain JSON-serialisable dict (for checkpoints and caches)."""
+    return dataclasses.asdict(spec)
