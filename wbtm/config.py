@@ -34,7 +34,7 @@ def to_spec(node: Any, cls: type[T], where: str) -> T:
     if not isinstance(node, (dict, DictConfig)):
         raise ConfigError(f"{where}: expected a mapping of settings, found {node!r}")
     try:
-        merged = OmegaConf.merge(OmegaConf.structured(cls), node)
+        merged = OmegaConf.merge(_writable(OmegaConf.structured(cls)), node)
         return OmegaConf.to_object(merged)  # type: ignore[return-value]
     except OmegaConfBaseException as exc:
         msg = str(exc).split("\n")[0]
@@ -42,6 +42,17 @@ def to_spec(node: Any, cls: type[T], where: str) -> T:
         raise ConfigError(f"{where}{'.' + key if key else ''}: {msg}") from None
     except ValueError as exc:  # range checks in __post_init__
         raise ConfigError(f"{where}: {exc}") from None
+
+
+def _writable(node: DictConfig) -> DictConfig:
+    """Frozen dataclasses make their config nodes read-only, nested ones included; merging the
+    user's values in needs them writable (the dataclass built at the end is frozen again)."""
+    OmegaConf.set_readonly(node, False)
+    for key in node:
+        child = node._get_node(key)
+        if isinstance(child, DictConfig):
+            _writable(child)
+    return node
 
 
 def spec_to_dict(spec: Any) -> dict[str, Any]:
