@@ -1,0 +1,253 @@
+"""The protocol end to end on a tiny hand-made scene, with test doubles for the models.
+
+``PlantedTopics`` is a TEST DOUBLE, not a model: it learns nothing and reads each clip's topic off
+its human word, which the fixture plants as ``class - 1``. ``OneTopic`` (also a test double)
+puts every clip in topic 0. With them, every metric has a value worked out by hand below.
+"""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from wbtm.eval.protocol import SceneData, VideoTruth, evaluate_run, run_protocol
+from wbtm.eval.report import aggregate
+from wbtm.eval.spec import EvalSpec
+from wbtm.features.corpus import MISSING_WORD, Corpus, Document
+from wbtm.models.base import Assignment, Candidate
+
+ACTION = 10  # frames per action
+CLIP = 3  # 3-frame clips at step 1
+BOOK = (10.0, 10.0, 20.0, 20.0)  # the object's box, seen during class 1
+
+
+def make_doc(name, actions):
+    labels = np.repeat(np.array(actions, dtype=np.int16), ACTION)
+    t = labels.size
+    starts = np.arange(t - CLIP + 1)
+    ranges = np.stack([starts, starts + CLIP], axis=1)
+    cls = labels[starts + CLIP // 2].astype(np.int64)  # the class at the clip's centre frame
+    obj_words = np.where(cls == 1, 0, MISSING_WORD)
+    boxes = np.full((starts.size, 4), np.nan, np.float32)
+    boxes[cls == 1] = BOOK
+    feats = (10.0 * np.eye(4)[labels]).astype(np.float32)  # one-hot of the class, times 10
+    return Document(name, cls - 1, (starts + 0.5) / starts.size, object_words=obj_words,
+                    frame_ranges=ranges, object_boxes=boxes, frame_features=feats, labels=labels)
+
+
+def make_scene(frames=None):
+    # Train: 3 full videos (classes 1,2,3) and 2 with class 2 forgotten; test: 1 full, 2 forgotten.
+    train = [make_doc(f"full{i}", [1, 2, 3]) for i in range(3)]
+    train += [make_doc(f"forgot{i}", [1, 3]) for i in range(2)]
+    test = [make_doc("test_full", [1, 2, 3]), make_doc("test_forgot0", [1, 3]),
+            make_doc("test_forgot1", [1, 3])]
+    truth = {d.name: VideoTruth(2, BOOK) for d in train + test if "forgot" in d.name}
+    return SceneData("office", Corpus(tuple(train), 3, 1), Corpus(tuple(test), 3, 1), truth,
+                     ("fetch-book", "put-back-book", "leave-office"), frames)
+
+
+class PlantedTopics:
+    """TEST DOUBLE: topic = human word (planted as class - 1); object-topic 0 everywhere; the
+    candidates rank missing topics by id, then boundaries by position. No learning at all."""
+
+    n_action_topics = 3
+
+    def __init__(self, objects=True, permutation=(0, 1, 2)):
+        self.objects, self.perm = objects, np.array(permutation)
+
+    def fit(self, corpus):
+        return self
+
+    def infer(self, corpus):
+        out = []
+        for d in corpus.documents:
+            z = self.perm[d.human_words]
+            obj = np.zeros(d.num_clips, np.int64) if self.objects else None
+            out.append(Assignment(d.name, z, np.eye(3)[z], object_topics=obj))
+        return out
+
+    def forgotten_candidates(self, document, assignment, boundary_times):
+        missing = sorted(set(range(3)) - set(assignment.action_topics.tolist()))
+        p = 0 if self.objects else None
+        return [Candidate(k, p, b, -float(k) - 0.1 * b)
+                for k in missing for b in range(len(boundary_times))]
+
+
+class OneTopic(PlantedTopics):
+    """TEST DOUBLE: every clip in topic 0."""
+
+    def infer(self, corpus):
+        return [Assignment(d.name, np.zeros(d.num_clips, np.int64), np.eye(3)[[0] * d.num_clips],
+                           object_topics=np.zeros(d.num_clips, np.int64)) for d in corpus.documents]
+
+
+SPEC = EvalSpec(methods=("wbtm",), seeds=(0,))
+
+
+def test_planted_topics_score_perfectly():
+    # Topics equal classes - 1, so the mapping is [1, 2, 3] and every frame is right: Frame-Acc,
+    # Seg-Acc, Seg-AP = 1. The full test video has every topic -> "none" (right). The forgotten
+    # ones miss topic 1 (class 2): the bank's class-2 segments (frames [10,20) of the full
+    # training videos) are 100% class 2 -> right. Every forget_score is 0 (one-hot features:
+    # all distances 10*sqrt(2)), the training threshold is that lowest score, 0, so the test
+    # videos claim. No colour frames: the box is the query's book box -> FO-Acc 1.
+    r = evaluate_run(PlantedTopics(), make_scene(), SPEC, "wbtm", 0)
+    np.testing.assert_array_equal(r.topic_classes, [1, 2, 3])
+    assert r.metrics == pytest.approx(
+        {"seg_acc": 1.0, "seg_ap": 1.0, "frame_acc": 1.0, "fa_acc": 1.0, "fo_acc": 1.0})
+    assert r.threshold == 0.0
+    by_video = {d["query"]: d for d in r.detections}
+    assert by_video["test_full"]["reason"] == "all_topics_present"
+    d = by_video["test_forgot0"]
+    assert d["forgotten"] and d["action_class"] == 2 and d["class_name"] == "put-back-book"
+    assert (d["video"], d["start"], d["end"]) == ("full0", 10, 20)
+    assert d["box_source"] == "query_box" and d["object_box"] == list(BOOK)
+    assert d["fa_correct"] and d["fo_correct"]
+
+
+def test_topic_permutation_changes_nothing():
+    perm = evaluate_run(PlantedTopics(permutation=(2, 0, 1)), make_scene(), SPEC)
+    np.testing.assert_array_equal(perm.topic_classes, [2, 3, 1])
+    assert perm.metrics == pytest.approx(evaluate_run(PlantedTopics(), make_scene(), SPEC).metrics)
+
+
+def test_one_topic_hand_worked():
+    # Train frames of topic 0: class 1: 50, class 2: 30, class 3: 50 -> tie 1/3 -> class 1.
+    # Frame-Acc: class 1 all right, classes 2 and 3 all wrong -> 1/3.
+    # Seg-Acc: one predicted class-1 segment per video. Class-1 GT IoU: full video 10/30 (miss),
+    # forgotten 10/20 = 0.5 (hit) -> 2/3; classes 2, 3: 0 -> mean 2/9.
+    # Seg-AP class 1: equal confidences keep video order: full (FP), forgot0 (TP, precision
+    # 1/2), forgot1 (TP, 2/3) over 3 GT -> (1/2 + 2/3)/3 = 7/18; mean (7/18 + 0 + 0)/3 = 7/54.
+    # FA: one segment, no segmentation point -> "none" everywhere: only the full video is
+    # right -> 1/3. FO: nothing claimed -> 0 of 2.
+    r = evaluate_run(OneTopic(), make_scene(), SPEC)
+    assert r.metrics == pytest.approx({"seg_acc": 2 / 9, "seg_ap": 7 / 54, "frame_acc": 1 / 3,
+                                       "fa_acc": 1 / 3, "fo_acc": 0.0})
+    assert math.isinf(r.threshold)  # no training video had a candidate
+
+
+def test_no_objects_gives_null_fo_acc():
+    r = evaluate_run(PlantedTopics(objects=False), make_scene(), SPEC)
+    assert r.metrics["fo_acc"] is None and r.metrics["fa_acc"] == 1.0
+
+
+def red_book_frames(video, frame):
+    """Colour frames of the fixture: grey noise with a red book at BOOK (same in every video)."""
+    rng = np.random.default_rng(frame)
+    img = np.clip(rng.normal(120, 5, (60, 80, 3)), 0, 255)
+    img[10:20, 10:20] = (200, 30, 30)
+    return img.astype(np.uint8)
+
+
+def test_locates_with_superpixels_when_frames_exist():
+    r = evaluate_run(PlantedTopics(), make_scene(red_book_frames), SPEC, n_pictures=1)
+    d = {x["query"]: x for x in r.detections}["test_forgot1"]
+    assert d["box_source"] == "superpixels" and d["fo_correct"]
+    assert r.metrics["fo_acc"] == 1.0
+    (pic,) = r.pictures.values()
+    assert pic.ndim == 3 and pic.shape[0] == 240
+
+
+def test_missing_labels_are_reported():
+    scene = make_scene()
+    doc = scene.test.documents[0]
+    bad = Document(doc.name, doc.human_words, doc.timestamps, frame_ranges=doc.frame_ranges,
+                   frame_features=doc.frame_features)
+    scene = SceneData("office", scene.train, Corpus((bad,), 3), scene.truth)
+    with pytest.raises(ValueError, match="test_full.*labels"):
+        evaluate_run(PlantedTopics(), scene, SPEC)
+
+
+def test_run_protocol_writes_the_run_directory(tmp_path):
+    spec = EvalSpec(methods=("hmm", "catm", "wbtm"), seeds=(0, 1), n_action_topics_sweep=(3,),
+                    n_pictures=1)
+
+    def factory(method, seed, n_action_topics, scene):
+        if method == "hmm":
+            return OneTopic()
+        return PlantedTopics(objects=method != "catm")
+
+    # A method the factory declines (None) is left out with a log line.
+    skipped = []
+    run_protocol([make_scene()], lambda *a: None, EvalSpec(methods=("wbtm",), seeds=(0,)),
+                 tmp_path / "none", skipped.append)
+    assert skipped == ["office wbtm: not applicable to this scene, skipped"]
+    assert json.loads((tmp_path / "none" / "results.json").read_text()) == {}
+
+    logged = []
+    results = run_protocol([make_scene(red_book_frames)], factory, spec, tmp_path, logged.append)
+    on_disk = json.loads((tmp_path / "results.json").read_text())
+    assert on_disk == json.loads(json.dumps(results))
+    w = on_disk["wbtm"]["office"]
+    assert w["seeds"] == 2 and w["frame_acc"] == 1.0 and w["std"]["frame_acc"] == 0.0
+    assert on_disk["catm"]["office"]["fo_acc"] is None
+    assert on_disk["hmm"]["office"]["fa_acc"] == pytest.approx(1 / 3)
+    assert set(w) == {"seg_acc", "seg_ap", "frame_acc", "fa_acc", "fo_acc", "std", "seeds"}
+    table = (tmp_path / "table.md").read_text()
+    assert "| WBTM | 100.0 ± 0.0 (35.2)" in table and "| CaTM |" in table
+    lines = (tmp_path / "detections.jsonl").read_text().splitlines()
+    assert len(lines) == 3 * 2 * 3  # methods x seeds x test videos
+    assert len((tmp_path / "runs.jsonl").read_text().splitlines()) == 3 * 2 * 2  # + sweep
+    npz = np.load(tmp_path / "predictions" / "office" / "test_forgot0.npz")
+    assert npz["methods"].tolist() == ["hmm", "catm", "wbtm"] and npz["seeds"].tolist() == [0, 1]
+    assert npz["topic"].shape == (3, 2, 20) and npz["class"].shape == (3, 2, 20)
+    np.testing.assert_array_equal(npz["class"][2, 1], npz["labels"])  # planted: perfect
+    np.testing.assert_array_equal(npz["class"][0, 0], np.ones(20))  # one topic -> class 1
+    assert str(npz["frame_rule"]) == "centre"
+    assert (tmp_path / "plots" / "office_segmentation.png").stat().st_size > 0
+    assert (tmp_path / "plots" / "office_forgotten.png").stat().st_size > 0
+    assert (tmp_path / "pictures" / "office" / "wbtm_test_forgot0.png").exists()
+    assert len(logged) == 12 and logged[0].startswith("office hmm seed 0 K 3")
+
+
+def test_aggregate_mean_std_and_nulls():
+    runs = [{"method": "m", "scene": "s", "seed": i,
+             "metrics": {"seg_acc": v, "seg_ap": 0.5, "frame_acc": 0.5, "fa_acc": 0.5,
+                         "fo_acc": None}} for i, v in enumerate([0.2, 0.4, 0.9])]
+    r = aggregate(runs)["m"]["s"]
+    # mean (0.2 + 0.4 + 0.9)/3 = 0.5; sample std sqrt(((-.3)^2 + (-.1)^2 + .4^2)/2) = sqrt(.13)
+    assert r["seg_acc"] == pytest.approx(0.5) and r["std"]["seg_acc"] == pytest.approx(0.13 ** 0.5)
+    assert r["fo_acc"] is None and r["std"]["fo_acc"] is None and r["seeds"] == 3
+
+
+def test_scene_data_from_a_dataset_on_disk(tmp_path):
+    from wbtm.data import (
+        Annotations,
+        Forgotten,
+        Video,
+        open_dataset,
+        write_class_names,
+        write_split,
+        write_video,
+    )
+    from wbtm.eval.protocol import scene_data
+
+    t = 6
+    rng = np.random.default_rng(0)
+    bodies = np.zeros((t, 6, 25, 3), np.float32)
+    bodies[:, 0] = rng.normal(0, 0.1, (t, 25, 3)) + [0, 0, 2]
+    tracked = np.zeros((t, 6), bool)
+    tracked[:, 0] = True
+    labels = np.array([1, 1, 1, 3, 3, 3])
+    forgot = Annotations(forgotten=Forgotten(2, 1, "book", (1.0, 2.0, 5.0, 6.0)))
+    frames = [(np.full((8, 10, 3), i * 20, np.uint8), np.full((8, 10), 1000, np.uint16))
+              for i in range(t)]
+    for name, ann in (("data_01", None), ("data_02", forgot), ("data_03", forgot)):
+        video = Video.from_arrays(name, "office", bodies, tracked, labels=labels, annotations=ann)
+        write_video(tmp_path, video, frames=frames)
+    write_class_names(tmp_path, "office", ["fetch-book", "put-back-book", "leave-office"])
+    write_split(tmp_path, "office", ["data_01", "data_02"], ["data_03"])
+    dataset = open_dataset(tmp_path)
+    docs = tuple(Document(n, np.zeros(2, np.int64), np.array([0.25, 0.75])) for n in
+                 ("data_01", "data_02", "data_03"))
+    scene = scene_data(dataset, "office", Corpus(docs, 1, meta={"train": ["data_01", "data_02"],
+                                                              "test": ["data_03"]}))
+    assert [d.name for d in scene.train.documents] == ["data_01", "data_02"]
+    assert [d.name for d in scene.test.documents] == ["data_03"]
+    assert scene.truth_of("data_01") == VideoTruth()
+    assert scene.truth_of("data_03") == VideoTruth(2, (1.0, 2.0, 5.0, 6.0))
+    assert scene.class_names == ("fetch-book", "put-back-book", "leave-office")
+    img = scene.frames("data_02", 3)
+    assert img.shape == (8, 10, 3) and abs(int(img.mean()) - 60) <= 2  # JPEG of value 60
+    assert scene.frames("data_02", 99) is None

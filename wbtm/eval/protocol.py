@@ -1,0 +1,504 @@
+"""The paper's evaluation protocol: per scene, train every method over seeds on the training
+split, then score segmentation and forgotten action / object detection on the test split.
+
+Models are reached only through :class:`wbtm.models.base.Estimator`, built by a factory the
+caller supplies, so this module does not import any model or extract any feature. Its inputs
+are corpora (with per-frame ``labels`` and ``frame_features``), the forgotten-action ground
+truth per video and, optionally, a reader of colour frames; :func:`scene_data` gathers them
+from a :class:`wbtm.data.Dataset` and the corpus ``wbtm.features`` built for it (the only
+place this module reads recordings, through ``wbtm.data``).
+
+One run (:func:`evaluate_run`), for a fitted estimator:
+
+1. ``infer`` the training and test corpora; clip topics become frame topics
+   (:func:`wbtm.eval.metrics.frame_predictions`, rule ``spec.frame_rule``);
+2. map topics to classes on the training split (:mod:`wbtm.eval.mapping`);
+3. Frame-Acc, Seg-Acc and Seg-AP on the test split;
+4. build the :class:`~wbtm.inference.patching.SegmentBank` from the training split, run
+   Algorithm 1 on the training videos chosen by ``spec.threshold_videos`` (never retrieving from
+   the query's own video) and choose the threshold maximising their FA-Acc (-inf, with a
+   warning, when there is no such video);
+5. run Algorithm 1 on every test video (full and forgotten): FA-Acc;
+6. for methods with object-topics and test videos with a ground-truth box: locate the object in
+   the query's last colour frame (:mod:`wbtm.inference.locate`) with crops of the object from
+   the query and the retrieved segment; without colour frames the returned box is the object
+   box extracted in the query (``box_source="query_box"``). FO-Acc over forgotten test videos
+   with a ground-truth box; null for methods without objects or corpora without object words.
+
+:func:`run_protocol` loops over scenes, methods and seeds (and the K sweep) and writes the run
+directory:
+
+``results.json``
+    see :mod:`wbtm.eval.report`.
+``table.md``
+    Table I with the paper's figures beside.
+``runs.jsonl``
+    one line per run: method, scene, seed, n_action_topics (null: the method's default),
+    metrics, threshold, mapping, seconds to fit and to evaluate.
+``detections.jsonl``
+    one line per (method, seed, test video) at the default K: the
+    :class:`~wbtm.inference.patching.Detection` fields plus ``method``, ``seed``, ``scene``,
+    ``truth_forgotten_class``, ``truth_box``, ``class_name``, ``fa_correct``, ``fo_correct``.
+``predictions/<scene>/<video>.npz``
+    per test video, at the default K: ``methods`` (M,) str, ``seeds`` (S,) int64, ``topic``
+    (M, S, T) int64 per-frame action-topic (-1 where no clip covers the frame), ``class``
+    (M, S, T) int64 mapped class id (0: no class), ``confidence`` (M, S, T) float64 probability
+    of the frame's topic, ``topic_classes`` (M, S, Kmax) int64 the mapping (-1 padded),
+    ``labels`` (T,) int64 ground truth, and ``frame_rule`` (the clip-to-frame rule). Enough to
+    score the segmentation with another protocol (e.g. per-video Hungarian matching).
+``sweep.json`` and ``plots/<scene>_segmentation.png``, ``plots/<scene>_forgotten.png``
+    when ``spec.n_action_topics_sweep`` is set.
+``pictures/<scene>/<method>_<video>.png``
+    a few detections: the query's last frame with the box beside frames of the retrieved segment.
+
+Shapes: T frames, K action-topics.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+import warnings
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from wbtm.eval.mapping import apply_mapping, fit_mapping
+from wbtm.eval.metrics import (
+    clip_confidence,
+    forgotten_correct,
+    fraction_true,
+    frame_accuracy,
+    frame_predictions,
+    object_correct,
+    segment_accuracy,
+    segment_average_precision,
+)
+from wbtm.eval.report import (
+    aggregate,
+    detection_picture,
+    markdown_table,
+    sweep_plots,
+    sweep_summary,
+    to_jsonable,
+    write_json,
+    write_png,
+)
+from wbtm.eval.spec import EvalSpec
+from wbtm.features.corpus import Corpus, Document
+from wbtm.inference.locate import locate_object
+from wbtm.inference.patching import (
+    Detection,
+    SegmentBank,
+    apply_threshold,
+    choose_threshold,
+    detect,
+)
+from wbtm.models.base import Assignment, Estimator
+
+__all__ = [
+    "VideoTruth",
+    "SceneData",
+    "FrameReader",
+    "EstimatorFactory",
+    "RunResult",
+    "truth_from_annotations",
+    "scene_data",
+    "evaluate_run",
+    "run_protocol",
+]
+
+FrameReader = Callable[[str, int], "np.ndarray | None"]
+"""``(video name, 0-based frame) -> (H, W, 3) uint8 RGB`` or None when there are no frames."""
+
+EstimatorFactory = Callable[[str, int, "int | None", "SceneData"], "Estimator | None"]
+"""``(method, seed, n_action_topics or None for the method's default, scene) -> Estimator``
+(unfitted), or None when the method does not apply to the scene (WBTM on a skeleton-only
+dataset): the method is then left out of that scene's results, with a log line."""
+
+
+@dataclass(frozen=True)
+class VideoTruth:
+    """Forgotten-action ground truth of one video: the forgotten class id (None: a full video)
+    and the related object's box ``(x0, y0, x1, y1)`` in the last colour frame, if known."""
+
+    forgotten_class: int | None = None
+    object_box: tuple[float, float, float, float] | None = None
+
+
+def truth_from_annotations(annotations: Any) -> VideoTruth:
+    """:class:`VideoTruth` from a :class:`wbtm.data.video.Annotations` (or None: a full video)."""
+    f = getattr(annotations, "forgotten", None)
+    if f is None:
+        return VideoTruth()
+    box = tuple(float(v) for v in f.last_frame_box)
+    ok = len(box) == 4 and all(math.isfinite(v) for v in box)
+    return VideoTruth(int(f.class_id), box if ok else None)  # type: ignore[arg-type]
+
+
+@dataclass(frozen=True, eq=False)
+class SceneData:
+    """One scene's evaluation inputs.
+
+    Attributes
+    ----------
+    name : str
+        Scene name (``office``, ``kitchen``...), used in outputs.
+    train, test : Corpus
+        Every document needs ``labels``, ``frame_ranges`` and ``frame_features``.
+    truth : mapping of video name -> VideoTruth
+        Forgotten-action ground truth; a video missing here is a full video.
+    class_names : tuple of str
+        Index i is class id i + 1 (for readable detections), may be empty.
+    frames : FrameReader or None
+        Colour frames of train and test videos; None for skeleton-only data.
+    """
+
+    name: str
+    train: Corpus
+    test: Corpus
+    truth: Mapping[str, VideoTruth] = field(default_factory=dict)
+    class_names: tuple[str, ...] = ()
+    frames: FrameReader | None = None
+
+    def truth_of(self, video: str) -> VideoTruth:
+        return self.truth.get(video, VideoTruth())
+
+
+@dataclass(frozen=True, eq=False)
+class RunResult:
+    """One (method, scene, seed, K) run: metrics (fractions, None where not applicable), the
+    topic-to-class mapping (K,), the chosen threshold, per test video frame predictions
+    ``{video: (topic (T,), class (T,), confidence (T,))}`` and detections with outcomes."""
+
+    method: str
+    scene: str
+    seed: int
+    n_action_topics: int
+    metrics: dict[str, float | None]
+    topic_classes: np.ndarray
+    threshold: float
+    predictions: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]
+    detections: list[dict[str, Any]]
+    pictures: dict[str, np.ndarray] = field(default_factory=dict)
+
+
+def scene_data(dataset: Any, scene: str, corpus: Corpus, cache_videos: int = 8) -> SceneData:
+    """Evaluation inputs of ``scene`` from a dataset and the scene's corpus.
+
+    The corpus is split by its ``meta["train"]`` / ``meta["test"]`` name lists (as
+    ``wbtm.features.pipeline.build_corpus`` writes them), falling back to the dataset's split.
+    The forgotten-action truth comes from each recording's annotations (every video is loaded
+    once for that); colour frames are read lazily, keeping the last ``cache_videos`` recordings
+    loaded. Recordings without frames make the reader return None (skeleton-only data).
+    """
+    from functools import lru_cache
+
+    if scene not in dataset.scenes:
+        raise ValueError(f"{dataset.root}: no scene {scene!r} (found {sorted(dataset.scenes)})")
+    sc = dataset.scenes[scene]
+    train_names = set(corpus.meta.get("train", sc.train))
+    test_names = set(corpus.meta.get("test", sc.test)) - train_names
+    train = tuple(d for d in corpus.documents if d.name in train_names)
+    test = tuple(d for d in corpus.documents if d.name in test_names)
+    if not train or not test:
+        raise ValueError(f"scene {scene!r}: corpus has {len(train)} training and {len(test)} "
+                         "test documents; both splits need at least one")
+
+    @lru_cache(maxsize=max(1, cache_videos))
+    def load(name: str) -> Any:
+        return dataset.load(scene, name)
+
+    truth = {d.name: truth_from_annotations(load(d.name).annotations) for d in train + test}
+
+    def frames(video: str, index: int) -> np.ndarray | None:
+        v = load(video)
+        if not getattr(v, "has_frames", False) or not 0 <= index < v.num_frames:
+            return None
+        return v.rgb(index)
+
+    has_frames = any(getattr(load(d.name), "has_frames", False) for d in test[:1])
+    return SceneData(scene, replace(corpus, documents=train), replace(corpus, documents=test),
+                     truth, tuple(sc.class_names), frames if has_frames else None)
+
+
+def _num_frames(doc: Document) -> int:
+    if doc.labels is not None:
+        return int(len(doc.labels))
+    if doc.frame_features is not None:
+        return int(doc.frame_features.shape[0])
+    return int(np.asarray(doc.frame_ranges)[-1, 1]) if doc.num_clips else 0
+
+
+def _check_corpus(corpus: Corpus, scene: str, split: str) -> None:
+    for doc in corpus.documents:
+        for attr in ("labels", "frame_ranges", "frame_features"):
+            if getattr(doc, attr) is None:
+                raise ValueError(
+                    f"scene {scene!r}, {split} video {doc.name!r}: {attr} is None; the "
+                    "evaluation needs per-frame labels, clip frame ranges and frame features"
+                )
+
+
+def _frames_of(
+    docs: Sequence[Document], assigns: Sequence[Assignment], rule: str
+) -> list[tuple[np.ndarray, np.ndarray]]:
+    out = []
+    for doc, a in zip(docs, assigns, strict=True):
+        conf = clip_confidence(a.action_topics, a.action_probs)
+        out.append(frame_predictions(a.action_topics, doc.frame_ranges, _num_frames(doc),
+                                     conf, rule))
+    return out
+
+
+def _by_name(corpus: Corpus, assigns: Sequence[Assignment], split: str) -> list[Assignment]:
+    found = {a.name: a for a in assigns}
+    missing = [d.name for d in corpus.documents if d.name not in found]
+    if missing:
+        raise ValueError(f"estimator.infer: no assignment for {split} videos {missing[:3]}")
+    return [found[d.name] for d in corpus.documents]
+
+
+def _crop(image: np.ndarray | None, box: Sequence[float] | None) -> np.ndarray | None:
+    if image is None or box is None:
+        return None
+    h, w = image.shape[:2]
+    x0, y0 = max(0, int(math.floor(box[0]))), max(0, int(math.floor(box[1])))
+    x1, y1 = min(w, int(math.ceil(box[2]))), min(h, int(math.ceil(box[3])))
+    return image[y0:y1, x0:x1] if x1 > x0 and y1 > y0 else None
+
+
+def _read(scene: SceneData, video: str, frame: int | None) -> np.ndarray | None:
+    if scene.frames is None or frame is None:
+        return None
+    return scene.frames(video, int(frame))
+
+
+def _locate(scene: SceneData, doc: Document, det: Detection, spec: EvalSpec) -> Detection:
+    current = _read(scene, doc.name, _num_frames(doc) - 1)
+    if current is None:
+        return replace(det, object_box=det.query_box,
+                       box_source=None if det.query_box is None else "query_box")
+    ref_img = _read(scene, det.video or "", det.reference_box_frame)
+    query_img = _read(scene, doc.name, det.query_box_frame)
+    box = locate_object(current, det.query_box, det.reference_box,
+                        reference_patch=_crop(ref_img, det.reference_box),
+                        query_patch=_crop(query_img, det.query_box), spec=spec.locate)
+    return replace(det, object_box=box, box_source=None if box is None else "superpixels")
+
+
+def _picture(scene: SceneData, doc: Document, det: Detection) -> np.ndarray | None:
+    current = _read(scene, doc.name, _num_frames(doc) - 1)
+    if current is None or det.video is None or det.start is None or det.end is None:
+        return None
+    idx = sorted({det.start, (det.start + det.end - 1) // 2, det.end - 1})
+    frames = [f for f in (_read(scene, det.video, i) for i in idx) if f is not None]
+    return detection_picture(current, det.object_box, frames,
+                             caption=f"{doc.name}: class {det.action_class}")
+
+
+def evaluate_run(
+    estimator: Estimator,
+    scene: SceneData,
+    spec: EvalSpec,
+    method: str = "",
+    seed: int = 0,
+    n_pictures: int = 0,
+) -> RunResult:
+    """Score a fitted ``estimator`` on ``scene`` (steps 1-6 of the module docstring)."""
+    _check_corpus(scene.train, scene.name, "train")
+    _check_corpus(scene.test, scene.name, "test")
+    k = int(estimator.n_action_topics)
+    train_a = _by_name(scene.train, estimator.infer(scene.train), "train")
+    test_a = _by_name(scene.test, estimator.infer(scene.test), "test")
+    train_docs, test_docs = scene.train.documents, scene.test.documents
+
+    train_frames = _frames_of(train_docs, train_a, spec.frame_rule)
+    mapping = fit_mapping([z for z, _ in train_frames], [d.labels for d in train_docs], k)
+    test_frames = _frames_of(test_docs, test_a, spec.frame_rule)
+    labels = [np.asarray(d.labels, dtype=np.int64) for d in test_docs]
+    classes = [apply_mapping(z, mapping) for z, _ in test_frames]
+    confs = [c for _, c in test_frames]
+    metrics: dict[str, float | None] = {
+        "seg_acc": segment_accuracy(labels, classes).mean,
+        "seg_ap": segment_average_precision(labels, classes, confs).mean,
+        "frame_acc": frame_accuracy(labels, classes).mean,
+    }
+
+    bank = SegmentBank.from_corpus(scene.train, train_a, spec.frame_rule, spec.min_run_clips)
+
+    def retrieved_labels(det: Detection) -> np.ndarray | None:
+        if det.video is None or det.start is None or det.end is None:
+            return None
+        return bank.frame_labels(det.video, det.start, det.end)
+
+    scores, oks, forgot = [], [], []
+    for doc, a in zip(train_docs, train_a, strict=True):
+        truth = scene.truth_of(doc.name)
+        if spec.threshold_videos == "forgotten" and not truth.forgotten_class:
+            continue
+        det = detect(doc, a, estimator, bank, -math.inf, mapping, spec.include_video_ends,
+                     exclude_video=doc.name, frame_rule=spec.frame_rule,
+                     min_run_clips=spec.min_run_clips)
+        scores.append(det.score)
+        oks.append(det.video is not None
+                   and forgotten_correct(truth.forgotten_class, True, retrieved_labels(det)))
+        forgot.append(bool(truth.forgotten_class))
+    if scores:
+        threshold = choose_threshold(scores, oks, forgot)
+    else:  # nothing to choose on: claim whenever there is a candidate, and say so
+        warnings.warn(
+            f"scene {scene.name!r}: no training video for the forget_score threshold "
+            f"(eval.threshold_videos={spec.threshold_videos!r}); using -inf", stacklevel=2)
+        threshold = -math.inf
+
+    with_objects = scene.test.has_objects and all(a.object_topics is not None for a in test_a)
+    fa, fo, detections, pictures = [], [], [], {}
+    names = scene.class_names
+    for doc, a in zip(test_docs, test_a, strict=True):
+        truth = scene.truth_of(doc.name)
+        det = apply_threshold(
+            detect(doc, a, estimator, bank, -math.inf, mapping, spec.include_video_ends,
+                   frame_rule=spec.frame_rule, min_run_clips=spec.min_run_clips),
+            threshold,
+        )
+        seg_labels = retrieved_labels(det) if det.forgotten else None
+        fa_ok = forgotten_correct(truth.forgotten_class, det.forgotten, seg_labels)
+        fa.append(fa_ok)
+        fo_ok = None
+        if with_objects and det.forgotten:
+            det = _locate(scene, doc, det, spec)
+        if with_objects and truth.forgotten_class and truth.object_box is not None:
+            fo_ok = object_correct(truth.object_box, det.object_box if det.forgotten else None)
+            fo.append(fo_ok)
+        cls = det.action_class
+        record = det.to_dict()
+        record.update(
+            method=method, seed=seed, scene=scene.name,
+            truth_forgotten_class=truth.forgotten_class, truth_box=truth.object_box,
+            class_name=names[cls - 1] if cls and 0 < cls <= len(names) else None,
+            fa_correct=fa_ok, fo_correct=fo_ok,
+        )
+        detections.append(record)
+        if det.forgotten and len(pictures) < n_pictures:
+            pic = _picture(scene, doc, det)
+            if pic is not None:
+                pictures[doc.name] = pic
+    metrics["fa_acc"] = fraction_true(fa)
+    metrics["fo_acc"] = fraction_true(fo) if with_objects and fo else None
+    predictions = {d.name: (z, c, f) for d, (z, f), c in zip(test_docs, test_frames, classes,
+                                                             strict=True)}
+    return RunResult(method, scene.name, seed, k, metrics, mapping, threshold, predictions,
+                     detections, pictures)
+
+
+def _write_predictions(out: Path, scene: SceneData, runs: Sequence[RunResult],
+                       spec: EvalSpec) -> None:
+    methods = [m for m in spec.methods if any(r.method == m for r in runs)]
+    seeds = list(spec.seeds)
+    kmax = max((len(r.topic_classes) for r in runs), default=0)
+    for doc in scene.test.documents:
+        t = _num_frames(doc)
+        topic = np.full((len(methods), len(seeds), t), -1, np.int64)
+        cls = np.zeros((len(methods), len(seeds), t), np.int64)
+        conf = np.zeros((len(methods), len(seeds), t), np.float64)
+        mapping = np.full((len(methods), len(seeds), kmax), -1, np.int64)
+        for r in runs:
+            i, j = methods.index(r.method), seeds.index(r.seed)
+            z, c, f = r.predictions[doc.name]
+            topic[i, j], cls[i, j], conf[i, j] = z, c, f
+            mapping[i, j, : len(r.topic_classes)] = r.topic_classes
+        path = out / "predictions" / scene.name / f"{doc.name}.npz"
+        path.parent.mkdir(parents=True, exist_ok=True)
+        np.savez_compressed(path, methods=np.array(methods), seeds=np.array(seeds, np.int64),
+                            topic=topic, **{"class": cls}, confidence=conf,
+                            topic_classes=mapping, labels=np.asarray(doc.labels, np.int64),
+                            frame_rule=np.array(spec.frame_rule))
+
+
+def run_protocol(
+    scenes: Sequence[SceneData],
+    factory: EstimatorFactory,
+    spec: EvalSpec,
+    out_dir: str | Path | None = None,
+    log: Callable[[str], None] | None = None,
+) -> dict[str, Any]:
+    """Train and score every method of ``spec`` on every scene over ``spec.seeds``.
+
+    Returns ``results.json``'s dict (:func:`wbtm.eval.report.aggregate`); with ``out_dir`` also
+    writes the files listed in the module docstring.
+    """
+    out = None if out_dir is None else Path(out_dir)
+    if out is not None:
+        out.mkdir(parents=True, exist_ok=True)
+        for name in ("runs.jsonl", "detections.jsonl"):
+            (out / name).write_text("")
+    records: list[dict[str, Any]] = []
+    sweep_records: list[dict[str, Any]] = []
+
+    def one(scene: SceneData, method: str, seed: int, n_topics: int | None,
+            main: bool) -> tuple[RunResult, dict[str, Any]] | None:
+        t0 = time.perf_counter()
+        est = factory(method, seed, n_topics, scene)
+        if est is None:
+            if log is not None and seed == spec.seeds[0] and main:
+                log(f"{scene.name} {method}: not applicable to this scene, skipped")
+            return None
+        est.fit(scene.train)
+        t1 = time.perf_counter()
+        res = evaluate_run(est, scene, spec, method, seed, spec.n_pictures if main else 0)
+        t2 = time.perf_counter()
+        rec = {"method": method, "scene": scene.name, "seed": seed,
+               "n_action_topics": n_topics, "fitted_n_action_topics": res.n_action_topics,
+               "metrics": res.metrics, "threshold": res.threshold,
+               "topic_classes": res.topic_classes, "fit_s": t1 - t0, "eval_s": t2 - t1}
+        if log is not None:
+            shown = ", ".join(f"{k} {'-' if v is None else f'{100 * v:.1f}'}"
+                              for k, v in res.metrics.items())
+            log(f"{scene.name} {method} seed {seed} K {res.n_action_topics}: {shown} "
+                f"(fit {t1 - t0:.1f} s, eval {t2 - t1:.1f} s)")
+        if out is not None:
+            with open(out / "runs.jsonl", "a") as fh:
+                fh.write(json.dumps(to_jsonable(rec)) + "\n")
+            if main:
+                with open(out / "detections.jsonl", "a") as fh:
+                    for d in res.detections:
+                        fh.write(json.dumps(to_jsonable(d)) + "\n")
+                for video, pic in res.pictures.items():
+                    write_png(out / "pictures" / scene.name / f"{method}_{video}.png", pic)
+        return res, rec
+
+    for scene in scenes:
+        scene_runs = []
+        for method in spec.methods:
+            for seed in spec.seeds:
+                done = one(scene, method, seed, None, True)
+                if done is None:
+                    break
+                res, rec = done
+                records.append(rec)
+                scene_runs.append(replace(res, pictures={}, detections=[]))
+            else:
+                for k in spec.n_action_topics_sweep:
+                    for seed in spec.seeds:
+                        done = one(scene, method, seed, k, False)
+                        if done is not None:
+                            sweep_records.append(done[1])
+        if out is not None and spec.write_predictions and scene_runs:
+            _write_predictions(out, scene, scene_runs, spec)
+        del scene_runs
+
+    results = aggregate(records)
+    if out is not None:
+        write_json(out / "results.json", results)
+        (out / "table.md").write_text(markdown_table(results) + "\n")
+        if sweep_records:
+            sweep = sweep_summary(sweep_records)
+            write_json(out / "sweep.json", sweep)
+            for name, img in sweep_plots(sweep).items():
+                write_png(out / "plots" / f"{name}.png", img)
+    return results
