@@ -1,0 +1,23 @@
+# CaTM (Wu et al. CVPR 2015): WBTM without objects.
+# Schema: wbtm.models.spec.TopicModelSpec (converted 1:1).
+name: catm
+n_action_topics: 20
+n_object_topics: 20
+beta1: 0.01
+beta12: 0.01
+alpha: 0.1
+use_objects: false
+use_correlation: true
+use_time: true
+temporal_weight: 1.0
+temporal_weight_mode: inverse_other_clips
+time_pseudo_count: 1.0
+time_var_floor: 0.0001
+time_normalise: true
+sigma_reg: 0.01
+mh_independence_steps: 1
+mh_random_walk_steps: 4
+mh_rw_scale: 0.5
+forgotten_word_term: pair_mass
+draw_dtype: float64
+time_term: running

@@ -1,0 +1,224 @@
+"""Hyperparameters of the topic models (WBTM, CaTM, LDA) and of their training runs.
+
+These dataclasses double as the Hydra config schema of the ``conf/model/`` and ``conf/train/``
+groups: plain typed fields with defaults, converted 1:1 by ``OmegaConf.to_object``. This module
+holds no tensors and runs nothing; validation of the values happens in :func:`validate_spec` and
+:func:`validate_train_spec`, called by the estimator at ``fit`` time.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, replace
+
+__all__ = ["TopicModelSpec", "TrainSpec", "preset", "validate_spec", "validate_train_spec",
+           "MODEL_NAMES"]
+
+MODEL_NAMES = ("wbtm", "catm", "lda")
+
+
+@dataclass(frozen=True)
+class TopicModelSpec:
+    """What model to learn.
+
+    The three models are switch sets of one sampler (see :func:`preset`):
+
+    ============  ===========  ===============  ========
+    name          use_objects  use_correlation  use_time
+    ============  ===========  ===============  ========
+    ``wbtm``      True         True             True
+    ``catm``      False        True             True
+    ``lda``       True         False            False
+    ============  ===========  ===============  ========
+
+    The LDA preset also scores forgotten-action candidates by the topic priors only
+    (``forgotten_word_term = "none"``), as the paper's baseline does.
+
+    Attributes
+    ----------
+    name : str
+        ``"wbtm"``, ``"catm"`` or ``"lda"``; only a label (the switches decide the model).
+    n_action_topics : int
+        K.
+    n_object_topics : int
+        P (ignored when ``use_objects`` is False).
+    beta1, beta12 : float
+        Symmetric Dirichlet priors of the human-word (phi1, K x Nw) and object-word
+        (phi12, K x P x No) distributions; 0.01 in the paper.
+    alpha : float
+        Symmetric Dirichlet prior of pi1_d / pi2_d when ``use_correlation`` is False (LDA), and
+        of the LDA sweeps that initialise every model (NOTES 3).
+    use_objects, use_correlation, use_time : bool
+        Object side (z2, phi12); logistic-normal prior v_d ~ N(mu, Sigma) through stick-breaking
+        (else pi_d ~ Dir(alpha)); pairwise relative-time term Omega.
+    temporal_weight : float
+        Exponent c on the time term (NOTES 2.2). With ``temporal_weight_mode =
+        "inverse_other_clips"`` the exponent for a video of N_d clips is c / (N_d - 1): the time
+        term then weighs like the *mean* log Omega over the other clips, i.e. about as much as
+        one word, instead of N_d - 1 near-duplicate observations. Default c = 1: a principled
+        scale, not tuned on real data (no evaluation existed when it was chosen).
+    temporal_weight_mode : str
+        ``"inverse_other_clips"`` (c / (N_d - 1)) or ``"constant"`` (c for every video; c = 1
+        is the paper's untempered model).
+    time_pseudo_count : float
+        Pseudo-pairs (in units of tempered pairs: each video's pairs are weighted by its
+        temporal weight) used for each (k, l) table entry: Bernoulli b_kl = (n_after + a) /
+        (n + 2 a), and mean / variance shrunk toward the pooled moments of the same branch with
+        this weight (the fallback for pairs never seen).
+    time_var_floor : float
+        Lower bound on every variance of the time tables (normalised time units squared).
+    time_normalise : bool
+        Renormalise each half-normal branch of Omega over its half-line (adds -log Phi(+-mu/s)),
+        so Omega is a proper density; False uses the paper's un-normalised b N(t | theta).
+    sigma_reg : float
+        Added to the diagonal of the moment estimate of Sigma (keeps it positive definite).
+    mh_independence_steps : int
+        Independence-sampler MH steps on v_d per sweep (proposal N(mu, Sigma), the paper's
+        choice; one accept/reject for the whole vector).
+    mh_random_walk_steps : int
+        Extra random-walk MH steps per sweep (proposal N(v_d, (mh_rw_scale^2 / D) Sigma),
+        symmetric, whole vector). Composing both kernels is exact; the random walk mixes
+        where the independence sampler almost never accepts (videos with hundreds of clips).
+    mh_rw_scale : float
+        Random-walk step scale (see above).
+    forgotten_word_term : str
+        Word term of Eq. 3 in :meth:`TopicModel.forgotten_candidates`: ``"pair_mass"`` (log
+        fraction of training clips assigned to (k, p), NOTES 2.6) or ``"none"``.
+    draw_dtype : str
+        Precision of the draws made for all clips at once (z2; z1 without the time term):
+        ``"float64"`` (default) or ``"float32"`` (about 2x faster, probabilities rounded to
+        single precision, ~1e-7 relative). The z1 scan with the time term is always float64.
+    time_term : str
+        ``"running"`` (O(K) update per clip from running sufficient statistics) or ``"naive"``
+        (direct sum over all other clips; for the benchmark and the equivalence test only).
+    """
+
+    name: str = "wbtm"
+    n_action_topics: int = 20
+    n_object_topics: int = 20
+    beta1: float = 0.01
+    beta12: float = 0.01
+    alpha: float = 0.1
+    use_objects: bool = True
+    use_correlation: bool = True
+    use_time: bool = True
+    temporal_weight: float = 1.0
+    temporal_weight_mode: str = "inverse_other_clips"
+    time_pseudo_count: float = 1.0
+    time_var_floor: float = 1e-4
+    time_normalise: bool = True
+    sigma_reg: float = 0.01
+    mh_independence_steps: int = 1
+    mh_random_walk_steps: int = 4
+    mh_rw_scale: float = 0.5
+    forgotten_word_term: str = "pair_mass"
+    draw_dtype: str = "float64"
+    time_term: str = "running"
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+@dataclass(frozen=True)
+class TrainSpec:
+    """How to run the sampler.
+
+    Attributes
+    ----------
+    n_sweeps : int
+        Total Gibbs sweeps of ``fit`` (including burn-in).
+    burn_in : int
+        Sweeps before the phi counts start being averaged into the fitted globals.
+    init_lda_sweeps : int
+        Plain LDA sweeps (alpha, beta1, beta12 of the model spec) from random topics before the
+        first model sweep (NOTES 3).
+    checkpoint_every : int
+        Sweeps between checkpoints when ``fit`` gets a ``checkpoint_dir`` (0: only at the end).
+    infer_sweeps, infer_burn_in : int
+        Sweeps of :meth:`TopicModel.infer` with the globals fixed, and how many of them are
+        discarded before averaging marginals.
+    seed : int
+        Seed of the ``torch.Generator``; the same seed, config and device give the same result.
+    device : str
+        ``"cpu"`` or ``"cuda"`` (or ``"cuda:N"``).
+    log_every : int
+        Sweeps between TensorBoard images / texts (scalars are logged every sweep).
+    """
+
+    n_sweeps: int = 200
+    burn_in: int = 100
+    init_lda_sweeps: int = 3
+    checkpoint_every: int = 10
+    infer_sweeps: int = 60
+    infer_burn_in: int = 20
+    seed: int = 0
+    device: str = "cpu"
+    log_every: int = 10
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+_PRESETS = {
+    "wbtm": dict(use_objects=True, use_correlation=True, use_time=True),
+    "catm": dict(use_objects=False, use_correlation=True, use_time=True),
+    "lda": dict(use_objects=True, use_correlation=False, use_time=False,
+                forgotten_word_term="none"),
+}
+
+
+def preset(name: str, **overrides) -> TopicModelSpec:
+    """The spec of model ``name`` ("wbtm", "catm", "lda") with ``overrides`` applied."""
+    if name not in _PRESETS:
+        raise ValueError(f"model name: expected one of {MODEL_NAMES}, found {name!r}")
+    return replace(TopicModelSpec(name=name, **_PRESETS[name]), **overrides)
+
+
+def _check(cond: bool, msg: str) -> None:
+    if not cond:
+        raise ValueError(msg)
+
+
+def validate_spec(spec: TopicModelSpec) -> None:
+    """Raise ``ValueError`` naming the first field with an illegal value."""
+    _check(spec.name in MODEL_NAMES, f"model.name: expected one of {MODEL_NAMES}, "
+                                     f"found {spec.name!r}")
+    _check(spec.n_action_topics >= 2, f"model.n_action_topics: expected >= 2, "
+                                      f"found {spec.n_action_topics}")
+    _check(not spec.use_objects or spec.n_object_topics >= 1,
+           f"model.n_object_topics: expected >= 1, found {spec.n_object_topics}")
+    for f in ("beta1", "beta12", "alpha", "time_pseudo_count", "time_var_floor"):
+        _check(getattr(spec, f) > 0, f"model.{f}: expected > 0, found {getattr(spec, f)}")
+    _check(spec.temporal_weight >= 0, f"model.temporal_weight: expected >= 0, "
+                                      f"found {spec.temporal_weight}")
+    _check(spec.sigma_reg >= 0, f"model.sigma_reg: expected >= 0, found {spec.sigma_reg}")
+    _check(spec.temporal_weight_mode in ("inverse_other_clips", "constant"),
+           "model.temporal_weight_mode: expected 'inverse_other_clips' or 'constant', "
+           f"found {spec.temporal_weight_mode!r}")
+    _check(spec.forgotten_word_term in ("pair_mass", "none"),
+           f"model.forgotten_word_term: expected 'pair_mass' or 'none', "
+           f"found {spec.forgotten_word_term!r}")
+    _check(spec.draw_dtype in ("float64", "float32"),
+           f"model.draw_dtype: expected 'float64' or 'float32', found {spec.draw_dtype!r}")
+    _check(spec.time_term in ("running", "naive"),
+           f"model.time_term: expected 'running' or 'naive', found {spec.time_term!r}")
+    _check(spec.mh_independence_steps >= 0 and spec.mh_random_walk_steps >= 0,
+           "model.mh_*_steps: expected >= 0")
+    _check(not spec.use_correlation or spec.mh_independence_steps + spec.mh_random_walk_steps > 0,
+           "model.mh_independence_steps + mh_random_walk_steps: expected > 0 with "
+           "use_correlation")
+    _check(spec.mh_rw_scale > 0, f"model.mh_rw_scale: expected > 0, found {spec.mh_rw_scale}")
+
+
+def validate_train_spec(train: TrainSpec) -> None:
+    """Raise ``ValueError`` naming the first field with an illegal value."""
+    _check(train.n_sweeps >= 1, f"train.n_sweeps: expected >= 1, found {train.n_sweeps}")
+    _check(0 <= train.burn_in < train.n_sweeps,
+           f"train.burn_in: expected in [0, n_sweeps={train.n_sweeps}), found {train.burn_in}")
+    _check(train.init_lda_sweeps >= 0, f"train.init_lda_sweeps: expected >= 0, "
+                                       f"found {train.init_lda_sweeps}")
+    _check(train.checkpoint_every >= 0, f"train.checkpoint_every: expected >= 0, "
+                                        f"found {train.checkpoint_every}")
+    _check(train.infer_sweeps >= 1 and 0 <= train.infer_burn_in < train.infer_sweeps,
+           f"train.infer_sweeps / infer_burn_in: expected infer_sweeps >= 1 and 0 <= "
+           f"infer_burn_in < infer_sweeps, found {train.infer_sweeps} / {train.infer_burn_in}")
+    _check(train.log_every >= 1, f"train.log_every: expected >= 1, found {train.log_every}")
