@@ -22,7 +22,7 @@ test: $(STAMP)
 	$(PY) -m pytest
 
 demo: $(STAMP)
-	$(VENV)/bin/wbtm-eval preset=demo
+	$(VENV)/bin/wbtm-eval experiment=demo
 
 bench: $(STAMP)
 	$(PY) -m pip install --quiet -e ".[dev,bench]"

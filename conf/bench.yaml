@@ -5,3 +5,6 @@ defaults:
 suites: []
 quick: false
 threads: 0
+hydra:
+  job:
+    name: bench

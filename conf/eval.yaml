@@ -1,0 +1,21 @@
+# wbtm-eval: the paper's protocol on data.root=DIR (or, with no root, on the simulated `sim`
+# preset). Every method's model config comes from conf/model; n_action_topics=K sets all.
+defaults:
+  - eval_schema
+  - data: default
+  - sim: small
+  - features: default
+  - model@models.hmm: hmm
+  - model@models.lda: lda
+  - model@models.catm: catm
+  - model@models.wbtm: wbtm
+  - train: default
+  - eval: default
+  - optional experiment: null
+  - _self_
+cache_dir: ""
+n_action_topics: null
+n_object_topics: null
+hydra:
+  job:
+    name: eval

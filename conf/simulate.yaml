@@ -1,0 +1,10 @@
+# wbtm-simulate: write a Watch-n-Patch-style dataset. preset=small|paper (or sim=...), out=DIR.
+defaults:
+  - simulate_schema
+  - sim: small
+  - optional preset: null
+  - _self_
+out: ""
+hydra:
+  job:
+    name: simulate

@@ -1,0 +1,16 @@
+# wbtm-train: fit model=wbtm|catm|lda|hmm per scene; logs and checkpoints in the run directory.
+# Corpus source: corpus=DIR, else data.root=DIR, else a corpus drawn from the model (generate.*).
+# Resume after an interruption: run again with hydra.run.dir=<the interrupted run's directory>.
+defaults:
+  - train_schema
+  - data: default
+  - features: default
+  - model: wbtm
+  - train: default
+  - _self_
+corpus: ""
+cache_dir: ""
+resume: true
+hydra:
+  job:
+    name: train

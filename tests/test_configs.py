@@ -1,0 +1,105 @@
+"""Every config group option and every app's primary config composes and converts 1:1 into its
+spec dataclass; bad overrides fail before any work with a readable message."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from hydra import compose, initialize_config_module
+
+from wbtm.config import ConfigError, to_spec
+
+CONF = Path(__file__).resolve().parents[1] / "conf"
+
+
+def _group_specs():
+    from wbtm.data.spec import DataSpec
+    from wbtm.eval.spec import EvalSpec
+    from wbtm.features.spec import FeaturesSpec
+    from wbtm.models.registry import model_spec, train_spec
+    from wbtm.runtime.spec import RuntimeSpec
+    from wbtm.sim.spec import SimSpec
+
+    return {
+        "data": lambda n: to_spec(n, DataSpec, "data"),
+        "sim": lambda n: to_spec(n, SimSpec, "sim"),
+        "features": lambda n: to_spec(n, FeaturesSpec, "features"),
+        "model": model_spec,
+        "train": train_spec,
+        "eval": lambda n: to_spec(n, EvalSpec, "eval"),
+        "runtime": lambda n: to_spec(n, RuntimeSpec, "runtime"),
+    }
+
+
+OPTIONS = sorted((g, p.stem) for g in ("data", "sim", "features", "model", "train", "eval",
+                                       "runtime") for p in (CONF / g).glob("*.yaml"))
+
+
+@pytest.mark.parametrize("group, option", OPTIONS)
+def test_every_group_option_converts_to_its_spec(group, option):
+    from omegaconf import OmegaConf
+
+    node = OmegaConf.load(CONF / group / f"{option}.yaml")
+    node.pop("defaults", None)
+    spec = _group_specs()[group](node)
+    assert spec is not None
+
+
+APPS = {
+    "simulate": ["preset=paper"],
+    "features": [],
+    "train": ["model=hmm"],
+    "eval": ["experiment=demo"],
+    "bench": [],
+    "watch": [],
+}
+
+
+@pytest.mark.parametrize("app", sorted(APPS))
+def test_every_app_config_composes(app):
+    import importlib
+
+    importlib.import_module(f"wbtm.cli.{'evaluate' if app == 'eval' else app}")  # schemas
+    with initialize_config_module("wbtm.conf", version_base="1.3"):
+        cfg = compose(app, overrides=APPS[app])
+    assert cfg is not None
+
+
+def test_experiment_configs_compose():
+    import wbtm.cli.evaluate  # noqa: F401  (registers the schema)
+
+    for exp in sorted(p.stem for p in (CONF / "experiment").glob("*.yaml")):
+        with initialize_config_module("wbtm.conf", version_base="1.3"):
+            cfg = compose("eval", overrides=[f"experiment={exp}"])
+        assert set(cfg.models) >= set(cfg.eval.methods)
+
+
+def test_misspelt_and_mistyped_values_are_clear_errors():
+    from wbtm.models.registry import model_spec
+
+    with pytest.raises(ConfigError, match=r"model\.n_action_topicz"):
+        model_spec({"name": "wbtm", "n_action_topicz": 3})
+    with pytest.raises(ConfigError, match=r"model\.n_action_topics"):
+        model_spec({"name": "wbtm", "n_action_topics": "many"})
+    with pytest.raises(ConfigError, match="model.name: expected one of"):
+        model_spec({"name": "lsa"})
+
+
+def _run(*args, cwd):
+    return subprocess.run([sys.executable, "-c", "import sys; from wbtm.cli.train import main; "
+                           "sys.argv[0] = 'wbtm-train'; main()", *args],
+                          capture_output=True, text=True, cwd=cwd, timeout=120)
+
+
+def test_train_prints_config_and_bad_overrides_fail_fast(tmp_path):
+    ok = _run("--cfg", "job", cwd=tmp_path)
+    assert ok.returncode == 0, ok.stderr
+    assert "n_action_topics" in ok.stdout and "n_sweeps" in ok.stdout
+    bad = _run("model.n_action_topicz=3", f"hydra.run.dir={tmp_path}/r1", cwd=tmp_path)
+    assert bad.returncode != 0
+    assert "n_action_topicz" in bad.stderr and "Traceback" not in bad.stderr
+    typo = _run("train.n_sweeps=lots", f"hydra.run.dir={tmp_path}/r2", cwd=tmp_path)
+    assert typo.returncode != 0 and "n_sweeps" in typo.stderr

@@ -1,0 +1,121 @@
+"""``wbtm-eval``: the paper's protocol. Per scene: features (cached), train HMM, LDA, CaTM and
+WBTM over seeds on the training split, score segmentation and forgotten action / object
+detection on the test split, write ``results.json``, ``table.md``, predictions and pictures.
+
+With no ``data.root`` it first simulates the ``sim`` preset (cached by its settings), so
+``wbtm-eval experiment=demo`` runs the whole job out of the box.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from wbtm.cli._app import hydra_app, output_dir
+
+__all__ = ["main", "EvalApp", "make_factory"]
+
+
+@dataclass
+class EvalApp:
+    """``models``: one model config per method (``conf/model``); ``n_action_topics`` /
+    ``n_object_topics``: when set, override every method's (for sweeps)."""
+
+    data: Any = None
+    sim: Any = None
+    features: Any = None
+    models: Any = None
+    train: Any = None
+    eval: Any = None
+    cache_dir: str = ""
+    n_action_topics: int | None = None
+    n_object_topics: int | None = None
+
+
+def make_factory(model_specs: dict[str, Any], train: Any, n_object_topics: int | None = None):
+    """The protocol's estimator factory ``(method, seed, K, scene) -> Estimator | None``."""
+    from wbtm.models.registry import build_estimator
+
+    def factory(method: str, seed: int, k: int | None, scene: Any):
+        spec = model_specs[method]
+        has_objects = scene.train.has_objects
+        if not has_objects and spec.name == "wbtm":
+            return None  # WBTM without object-words is CaTM: reported as such, not twice
+        changes: dict[str, Any] = {}
+        if k is not None:
+            changes["n_action_topics"] = k
+        if n_object_topics is not None:
+            changes["n_object_topics"] = n_object_topics
+        if not has_objects and hasattr(spec, "use_objects") and spec.use_objects:
+            changes["use_objects"] = False
+        if hasattr(spec, "seed"):
+            changes["seed"] = seed
+        return build_estimator(dataclasses.replace(spec, **changes),
+                               dataclasses.replace(train, seed=seed))
+
+    return factory
+
+
+def _dataset_root(cfg: Any, cache: Path | None) -> Path:
+    from wbtm.config import to_spec
+    from wbtm.data.spec import DataSpec
+
+    data = to_spec(cfg.data, DataSpec, "data")
+    if data.root:
+        return Path(data.root).expanduser()
+    from wbtm.sim.generate import simulate
+    from wbtm.sim.spec import SimSpec
+
+    spec = to_spec(cfg.sim, SimSpec, "sim")
+    key = hashlib.sha256(json.dumps(dataclasses.asdict(spec), sort_keys=True,
+                                    default=str).encode()).hexdigest()[:16]
+    root = (cache or output_dir()) / "sim" / f"{spec.preset}-{key}"
+    done = root / ".complete"
+    if not done.is_file():
+        print(f"simulating the {spec.preset!r} preset into {root}", flush=True)
+        simulate(spec, root)
+        done.write_text("ok\n")
+    return root
+
+
+@hydra_app("eval", EvalApp)
+def main(cfg) -> int:
+    from wbtm.cli.features import cache_path
+    from wbtm.config import ConfigError, to_spec
+    from wbtm.data import open_dataset
+    from wbtm.data.spec import DataSpec
+    from wbtm.eval.protocol import run_protocol, scene_data
+    from wbtm.eval.spec import EvalSpec
+    from wbtm.features.pipeline import build_corpus
+    from wbtm.features.spec import FeaturesSpec
+    from wbtm.models.registry import model_spec, train_spec
+
+    spec = to_spec(cfg.eval, EvalSpec, "eval")
+    features = to_spec(cfg.features, FeaturesSpec, "features")
+    train = train_spec(cfg.train)
+    models = {}
+    for method in spec.methods:
+        if method not in (cfg.models or {}):
+            raise ConfigError(f"eval.methods: {method!r} has no entry under models "
+                              f"(found {sorted(cfg.models or {})})")
+        models[method] = model_spec(cfg.models[method])
+        if cfg.n_action_topics is not None:
+            models[method] = dataclasses.replace(models[method],
+                                                 n_action_topics=int(cfg.n_action_topics))
+    cache = cache_path(cfg.cache_dir)
+    dataset = open_dataset(_dataset_root(cfg, cache))
+    wanted = to_spec(cfg.data, DataSpec, "data").scenes or list(dataset.scenes)
+    scenes = []
+    for name in wanted:
+        if name not in dataset.scenes:
+            raise ConfigError(f"data.scenes: {name!r} not in the dataset ({sorted(dataset.scenes)})")
+        corpus, _ = build_corpus(dataset, name, features, cache_dir=cache)
+        scenes.append(scene_data(dataset, name, corpus))
+    results = run_protocol(scenes, make_factory(models, train, cfg.n_object_topics), spec,
+                           output_dir(), print)
+    print((output_dir() / "table.md").read_text())
+    return 0 if results else 1

@@ -1,0 +1,110 @@
+"""``wbtm-train``: fit one model (``model=wbtm|catm|lda|hmm``) per scene, with TensorBoard logs
+and atomic checkpoints in the run directory; re-running in the same directory resumes.
+
+The corpus comes from, in order: ``corpus=DIR`` (a scene folder written by ``wbtm-features``),
+``data.root=DIR`` (features extracted or taken from the cache), or else a corpus drawn from the
+model's own generative process (``generate.*``), which needs no data at all.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from wbtm.cli._app import hydra_app, output_dir
+
+__all__ = ["main", "TrainApp", "GenerateSpec", "load_corpora"]
+
+
+@dataclass
+class GenerateSpec:
+    """A corpus drawn from the topic model's generative process (planted topics)."""
+
+    n_docs: int = 60
+    n_clips: int = 120
+    n_human_words: int = 50
+    n_object_words: int = 30
+    seed: int = 0
+
+
+@dataclass
+class TrainApp:
+    data: Any = None
+    features: Any = None
+    model: Any = None
+    train: Any = None
+    corpus: str = ""
+    cache_dir: str = ""
+    resume: bool = True
+    generate: GenerateSpec = field(default_factory=GenerateSpec)
+
+
+def load_corpora(cfg: Any, model_spec: Any) -> dict[str, Any]:
+    """``{scene: training Corpus}`` from the app's corpus source (see the module docstring)."""
+    from wbtm.cli.features import cache_path
+    from wbtm.config import to_spec
+    from wbtm.data.spec import DataSpec
+
+    if cfg.corpus:
+        from wbtm.features.store import load_corpus
+
+        corpus, _, _ = load_corpus(Path(cfg.corpus).expanduser())
+        return {corpus.scene or "corpus": _train_part(corpus)}
+    data = to_spec(cfg.data, DataSpec, "data")
+    if data.root:
+        from wbtm.features.pipeline import run_features
+        from wbtm.features.spec import FeaturesSpec
+        from wbtm.features.store import load_corpus
+
+        spec = to_spec(cfg.features, FeaturesSpec, "features")
+        folders = run_features(Path(data.root).expanduser(), spec, output_dir() / "corpus",
+                               cache_dir=cache_path(cfg.cache_dir), scenes=data.scenes or None)
+        return {scene: _train_part(load_corpus(folder)[0]) for scene, folder in folders.items()}
+    from wbtm.models.generate import sample_corpus
+    from wbtm.models.spec import TopicModelSpec
+
+    g = cfg.generate
+    planted = model_spec if isinstance(model_spec, TopicModelSpec) else TopicModelSpec(
+        n_action_topics=model_spec.n_action_topics, n_object_topics=model_spec.n_object_topics)
+    corpus, _ = sample_corpus(planted, g.n_docs, g.n_clips, g.seed,
+                              n_human_words=g.n_human_words, n_object_words=g.n_object_words)
+    return {"generated": corpus}
+
+
+def _train_part(corpus: Any) -> Any:
+    """The training documents of a corpus that records its split (all of them otherwise)."""
+    from wbtm.features.corpus import Corpus
+
+    train = set(corpus.meta.get("train", []))
+    if not train:
+        return corpus
+    docs = tuple(d for d in corpus.documents if d.name in train)
+    return Corpus(docs, corpus.n_human_words, corpus.n_object_words, corpus.scene, corpus.meta)
+
+
+@hydra_app("train", TrainApp)
+def main(cfg) -> int:
+    from wbtm.models.monitor import TrainingMonitor
+    from wbtm.models.registry import build_estimator, model_spec, train_spec
+
+    spec, train = model_spec(cfg.model), train_spec(cfg.train)
+    run = output_dir()
+    for scene, corpus in load_corpora(cfg, spec).items():
+        model = build_estimator(spec, train)
+        total = getattr(spec, "n_iter", None) or train.n_sweeps
+        checkpoints = run / scene / "checkpoints"
+        resume_step = getattr(model, "resume_step", None)
+        start = resume_step(checkpoints) if cfg.resume and resume_step else 0
+        monitor = TrainingMonitor(run / "tensorboard" / scene, total=total,
+                                  desc=f"{spec.name} {scene}", start=start)
+        try:
+            model.fit(corpus, monitor=monitor, checkpoint_dir=checkpoints,
+                      resume=bool(cfg.resume))
+        finally:
+            monitor.close()
+        path = model.save(run / scene / "model.pt")
+        print(f"{scene}: {len(corpus)} videos, log-likelihood per word "
+              f"{model.score(corpus):.4f}; model saved to {path}")
+        print(model.summary())
+    return 0

@@ -1,0 +1,59 @@
+"""Building and loading estimators by name: the one place that maps ``model.name`` (the
+``conf/model`` option) to a spec class and an estimator class."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from wbtm.config import ConfigError, to_spec
+from wbtm.models.base import Estimator
+
+__all__ = ["MODEL_NAMES", "build_estimator", "load_estimator", "model_spec", "train_spec"]
+
+MODEL_NAMES = ("wbtm", "catm", "lda", "hmm")
+
+
+def model_spec(node: Any) -> Any:
+    """Validate a ``model`` config node against the spec of the model it names."""
+    name = (node or {}).get("name")
+    if name == "hmm":
+        from wbtm.models.hmm import HMMSpec
+
+        return to_spec(node, HMMSpec, "model")
+    if name in ("wbtm", "catm", "lda"):
+        from wbtm.models.spec import TopicModelSpec
+
+        return to_spec(node, TopicModelSpec, "model")
+    raise ConfigError(f"model.name: expected one of {list(MODEL_NAMES)}, found {name!r}")
+
+
+def train_spec(node: Any) -> Any:
+    from wbtm.models.spec import TrainSpec
+
+    return to_spec(node, TrainSpec, "train")
+
+
+def build_estimator(spec: Any, train: Any) -> Estimator:
+    """An unfitted estimator for a validated model spec and train spec."""
+    if spec.name == "hmm":
+        from wbtm.models.hmm import HMM
+
+        return HMM(spec, train)
+    from wbtm.models.topic_model import TopicModel
+
+    return TopicModel(spec, train)
+
+
+def load_estimator(path: str | Path, device: str | None = None) -> Estimator:
+    """Load a fitted estimator of any kind from its checkpoint."""
+    from wbtm.models.checkpoint import CheckpointError, load_checkpoint
+    from wbtm.models.hmm import HMM
+    from wbtm.models.topic_model import MODEL_KIND, TopicModel
+
+    _, meta = load_checkpoint(path)
+    if meta.get("model") == "hmm":
+        return HMM.load(path, device=device)
+    if meta.get("kind") == MODEL_KIND:
+        return TopicModel.load(path, device=device)
+    raise CheckpointError(f"{path}: checkpoint of an unknown model kind")
