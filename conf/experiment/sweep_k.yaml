@@ -8,13 +8,15 @@
 #   wbtm-eval -m experiment=sweep_k hydra/launcher=joblib_local hydra.launcher.n_jobs=4
 #   wbtm-eval -m experiment=sweep_k hydra/launcher=slurm hydra.launcher.partition=<p>
 #   wbtm-eval -m experiment=sweep_k n_action_topics=10,20 train=quick   # a smaller grid
-#   python scripts/collect_sweep.py multirun/sweep_k/<date>       # one table, seeds pooled
+#   wbtm-eval -m experiment=sweep_k n_object_topics=10,20                # P too: 72 jobs
+#   python scripts/collect_sweep.py multirun/sweep_k/<timestamp>   # one table, seeds pooled
 #
-# A value given on the command line replaces that parameter's list here. The temporal weight
-# changes only WBTM: the baselines are refitted identically for each weight (same seed, same
-# results), which costs time but keeps every job a complete, comparable table; add
-# eval.methods=[wbtm] to sweep WBTM alone. Seeds go through eval.seeds (the protocol gives each
-# method the run's seed; train.seed is overridden by it).
+# A value given on the command line replaces that parameter's list here; a new swept key
+# (n_object_topics, models.<method>.<key>, data.root=A,B) adds a dimension to the grid.
+# The temporal weight changes only WBTM: the baselines are refitted identically for each
+# weight (same seed, same results), which costs time but keeps every job a complete,
+# comparable table; add eval.methods=[wbtm] to sweep WBTM alone. Seeds go through eval.seeds
+# (the protocol gives each method the run's seed; train.seed is overridden by it).
 #
 # Data: data.root=DIR for a dataset; without it every job simulates the `sim` preset into the
 # shared cache (cache_dir), so run one job first (e.g. `wbtm-eval experiment=demo`) or simulate

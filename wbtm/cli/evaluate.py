@@ -11,6 +11,8 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import json
+import os
+import shutil
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -76,9 +78,20 @@ def _dataset_root(cfg: Any, cache: Path | None) -> Path:
     root = (cache or output_dir()) / "sim" / f"{spec.preset}-{key}"
     done = root / ".complete"
     if not done.is_file():
+        # simulate beside the final folder and rename it into place: parallel sweep jobs may
+        # race here, and an interrupted run must not leave a half dataset that looks complete
         print(f"simulating the {spec.preset!r} preset into {root}", flush=True)
-        simulate(spec, root)
-        done.write_text("ok\n")
+        tmp = root.with_name(f"{root.name}.tmp-{os.getpid()}")
+        simulate(spec, tmp)
+        (tmp / ".complete").write_text("ok\n")
+        if root.exists() and not done.is_file():
+            shutil.rmtree(root, ignore_errors=True)
+        try:
+            tmp.rename(root)
+        except OSError:  # another job won the race
+            shutil.rmtree(tmp, ignore_errors=True)
+            if not done.is_file():
+                raise
     return root
 
 
