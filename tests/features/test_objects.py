@@ -1,0 +1,134 @@
+"""Interactive-object trajectories on synthetic RGB-D interaction, and the clip selection."""
+
+import numpy as np
+import pytest
+
+from wbtm.features.clips import make_clips
+from wbtm.features.objects import (
+    DESCRIPTOR_DIM,
+    ObjectTracks,
+    box_descriptor,
+    box_iou,
+    clip_object_features,
+    track_objects,
+)
+from wbtm.features.spec import ObjectSpec
+
+from .features_synth import SMALL_CAMERA, interaction_scene, rect_color_box
+
+
+def test_box_iou_hand_worked():
+    a = np.array([0, 0, 10, 10.0])
+    b = np.array([5, 5, 15, 15.0])
+    assert box_iou(a, b) == pytest.approx(25 / 175)
+    assert box_iou(a, a) == 1.0
+    assert box_iou(a, np.array([20, 20, 30, 30.0])) == 0.0
+    assert box_iou(a, np.full(4, np.nan)) == 0.0
+
+
+@pytest.fixture(scope="module")
+def interaction():
+    frames, joints, gt, held = interaction_scene(60, seed=0)
+    tracks = track_objects(frames, joints, SMALL_CAMERA, ObjectSpec())
+    return tracks, gt, held
+
+
+def test_tracked_box_overlaps_the_held_object(interaction):
+    """Clip-level trajectories while the box is carried: IoU > 0.4 with the true box.
+
+    Measured on this scene (seeds 0, 1, 2): 100% of the 21 clips lying wholly in the carrying
+    phase (90-95% before candidate regions grew over their depth); every such clip has an
+    object. The test asks for 80%. On simulated office recordings (``wbtm.sim``, people
+    occluding and carrying small objects) the rate is much lower: see the package report.
+    """
+    tracks, gt, held = interaction
+    clips = make_clips(60, 20, 1)
+    feats, has, boxes = clip_object_features(tracks, clips)
+    last = clips.frame_ranges[:, 1] - 1
+    inside = held[clips.frame_ranges[:, 0]] & held[last]
+    iou = box_iou(boxes, gt[last])
+    rate = float((iou[inside] > 0.4).mean())
+    print(f"clips in the carrying phase: {inside.sum()}, IoU > 0.4 in {rate:.0%}")
+    assert has[inside].all()
+    assert rate >= 0.8
+    assert np.isfinite(feats).all() and feats.shape == (len(clips), 20 * DESCRIPTOR_DIM)
+    assert (feats[has] != 0).any(axis=1).all() and (feats[~has] == 0).all()
+
+
+def test_distractors_far_from_the_hands_are_never_tracked(interaction):
+    tracks, _, _ = interaction
+    static = rect_color_box(SMALL_CAMERA, (2, 0.9, -0.4, 2.6, 0.12, 0.1))
+    assert tracks.num_tracks >= 1
+    for i in range(tracks.num_tracks):
+        b = tracks.track_boxes(i)
+        assert box_iou(b, static[None]).max() == 0.0
+    assert (tracks.hand_distance < ObjectSpec().hand_distance_m + 0.2).all()
+
+
+def test_no_object_without_foreground():
+    """A static scene (no motion) yields no candidates once the background is learnt."""
+    frames, joints, _, _ = interaction_scene(20, seed=1, start=100, stop=200)
+    tracks = track_objects(frames[5:], joints[5:], SMALL_CAMERA, ObjectSpec())
+    clips = make_clips(15, 10, 1)
+    _, has, boxes = clip_object_features(tracks, clips)
+    assert not has[3:].any() and np.isnan(boxes[3:]).all()
+
+
+def _tracks(spans, dists, t=30):
+    starts = np.array([s for s, _ in spans], np.int64)
+    lengths = np.array([e - s for s, e in spans], np.int64)
+    offsets = np.concatenate([[0], np.cumsum(lengths)])
+    m = int(offsets[-1])
+    desc = np.zeros((m, DESCRIPTOR_DIM), np.float32)
+    boxes = np.zeros((m, 4), np.float32)
+    hd = np.zeros(m, np.float32)
+    for i, (s, e) in enumerate(spans):
+        rows = slice(offsets[i], offsets[i + 1])
+        desc[rows, 0] = i + 1
+        desc[rows, 1] = np.arange(s, e)
+        boxes[rows] = [i, i, i + 1, i + 1]
+        hd[rows] = dists[i]
+    return ObjectTracks(t, starts, offsets, boxes, boxes.copy(), hd, desc, np.ones(m, bool))
+
+
+def test_clip_takes_the_covering_track_closest_to_the_hands():
+    tr = _tracks([(0, 30), (5, 20)], [0.2, 0.05])
+    clips = make_clips(30, 10, 1)
+    f, has, boxes = clip_object_features(tr, clips, ObjectSpec(min_clip_coverage=0.5))
+    f = f.reshape(len(clips), 10, DESCRIPTOR_DIM)
+    assert has.all()
+    # clip [s, s+10) overlaps track 1 ([5, 20)) on >= 5 frames for s in 0..15
+    chosen = f[:, 0, 0]
+    expect = np.where((np.arange(21) >= 0) & (np.arange(21) <= 15), 2, 1)
+    np.testing.assert_array_equal(chosen, expect)
+    # frames outside the chosen track repeat its nearest frame
+    np.testing.assert_array_equal(f[0, :, 1], np.maximum(np.arange(10), 5))
+    np.testing.assert_array_equal(boxes[0], [1, 1, 2, 2])
+    sub = clip_object_features(tr, clips, ObjectSpec(descriptor_frames=3))[0]
+    assert sub.shape == (21, 3 * DESCRIPTOR_DIM)
+    none = clip_object_features(ObjectTracks.empty(30), clips)
+    assert not none[1].any() and np.isnan(none[2]).all()
+
+
+def test_descriptor_is_finite_and_discriminative():
+    rng = np.random.default_rng(0)
+    z = np.full((20, 24), 1.5)
+    valid = np.ones_like(z, bool)
+    checker = ((np.indices((20, 24)).sum(0) // 3) % 2 * 200).astype(np.uint8)
+    a = box_descriptor(np.dstack([checker] * 3), z, valid, 180.0, 180.0)
+    red = np.zeros((20, 24, 3), np.uint8)
+    red[..., 0] = 200
+    b = box_descriptor(red, z + rng.normal(0, 0.01, z.shape), valid, 180.0, 180.0)
+    assert a.shape == (DESCRIPTOR_DIM,) and np.isfinite(a).all() and np.isfinite(b).all()
+    assert np.abs(a - b).sum() > 1.0
+    empty = box_descriptor(red, z, np.zeros_like(valid), 180.0, 180.0)
+    assert np.isfinite(empty).all()
+    # metric size: 24 px at 1.5 m with f = 180 px is 0.2 m
+    assert a[-3] == pytest.approx(0.2, rel=1e-3)
+
+
+def test_clips_after_a_track_ends_do_not_index_past_it():
+    tr = _tracks([(0, 8), (2, 6)], [0.1, 0.2], t=40)
+    clips = make_clips(40, 10, 1)
+    _, has, _ = clip_object_features(tr, clips)
+    assert has[:4].all() and not has[4:].any()
