@@ -1,7 +1,9 @@
 # @package _global_
-# The README's demo: the small simulated preset, short sampler runs, one seed. Minutes on 2 cores.
+# The README's demo: the small simulated preset, one seed, features in two processes.
+# First run: simulate + extract (cached under cache_dir), then train and evaluate all four methods.
 defaults:
   - override /sim: small
-  - override /train: quick
+features:
+  n_jobs: 2
 eval:
   seeds: [0]

@@ -7,10 +7,22 @@ import pytest
 import scipy.io
 
 from tests.conftest import make_bodies
-from wbtm.data import (ActionSpan, Annotations, DataError, DataWarning, Forgotten, KinectCamera,
-                       ObjectTrack, Video, load_video, open_dataset, write_class_names,
-                       write_split, write_video)
-from wbtm.data import matfile
+from wbtm.data import (
+    ActionSpan,
+    Annotations,
+    DataError,
+    DataWarning,
+    Forgotten,
+    KinectCamera,
+    ObjectTrack,
+    Video,
+    load_video,
+    matfile,
+    open_dataset,
+    write_class_names,
+    write_split,
+    write_video,
+)
 
 
 def _video(t=12, seed=0, labels=True, scene="kitchen"):

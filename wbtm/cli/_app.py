@@ -42,7 +42,8 @@ def output_dir() -> Path:
     return Path(HydraConfig.get().runtime.output_dir)
 
 
-def hydra_app(name: str, schema: type) -> Callable[[Callable[[Any], int | None]], Callable[[], Any]]:
+def hydra_app(name: str, schema: type
+              ) -> Callable[[Callable[[Any], int | None]], Callable[[], Any]]:
     """Decorate ``body(cfg) -> exit status`` into a console-script entry point ``wbtm-<name>``.
 
     ``schema`` is the app's top-level structured config: stored as ``<name>_schema`` so the

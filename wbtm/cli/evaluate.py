@@ -125,7 +125,8 @@ def main(cfg) -> int:
     scenes = []
     for name in wanted:
         if name not in dataset.scenes:
-            raise ConfigError(f"data.scenes: {name!r} not in the dataset ({sorted(dataset.scenes)})")
+            raise ConfigError(f"data.scenes: {name!r} not in the dataset "
+                              f"({sorted(dataset.scenes)})")
         corpus, _ = build_corpus(dataset, name, features, cache_dir=cache)
         scenes.append(scene_data(dataset, name, corpus))
     results = run_protocol(scenes, make_factory(models, train, cfg.n_object_topics), spec,

@@ -53,6 +53,22 @@ class _Tee:
             st.flush()
 
 
+def _camera(cfg: Any, source: Any) -> Any:
+    """The Kinect calibration of the frames: the dataset's (``data_root``, or the dataset a
+    replayed recording sits in: ``<root>/<scene folder>/<name>``), else the replay's own."""
+    from wbtm.data import open_dataset
+
+    roots = [Path(cfg.data_root).expanduser()] if cfg.data_root else []
+    path = getattr(source, "path", None)
+    if path is not None:
+        roots.append(Path(path).expanduser().resolve().parent.parent)
+    for root in roots:
+        if (root / "wbtm_dataset.json").is_file():
+            return open_dataset(root).camera
+    video = getattr(source, "video", None)
+    return getattr(video, "camera", None)
+
+
 @hydra_app("watch", WatchApp)
 def main(cfg) -> int:
     from wbtm.config import ConfigError, to_spec
@@ -79,8 +95,7 @@ def main(cfg) -> int:
             source = make_source(cfg.source)
         except (ValueError, TypeError) as exc:
             raise ConfigError(str(exc)) from None
-        video = getattr(source, "video", None)  # a replay: its calibration is the camera's
-        camera = getattr(video, "camera", None)
+        camera = _camera(cfg, source)
         detector = ModelDetector.from_paths(
             Path(cfg.checkpoint).expanduser(), Path(cfg.corpus).expanduser(),
             Path(cfg.data_root).expanduser() if cfg.data_root else None, spec=spec,

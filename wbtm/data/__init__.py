@@ -3,7 +3,12 @@ Kinect camera geometry and the data errors. Nothing here runs a model or extract
 
 from wbtm.data.camera import Intrinsics, KinectCamera
 from wbtm.data.dataset import (
-    Dataset, Scene, open_dataset, write_class_names, write_dataset_meta, write_split,
+    Dataset,
+    Scene,
+    open_dataset,
+    write_class_names,
+    write_dataset_meta,
+    write_split,
 )
 from wbtm.data.errors import DataError, DataWarning
 from wbtm.data.recording import load_video, write_video

@@ -154,6 +154,6 @@ def open_dataset(root: str | Path) -> Dataset:
                           "training", DataWarning, stacklevel=2)
             train, test = tuple(videos), ()
         scenes[name] = Scene(name, class_names, tuple(train), tuple(test), videos)
-    for path, reason in bad:
+    for _, reason in bad:
         warnings.warn(reason, DataWarning, stacklevel=2)
     return Dataset(root=root, scenes=scenes, camera=camera, meta=meta, bad=bad)

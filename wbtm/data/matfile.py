@@ -43,7 +43,8 @@ def _loadmat(path: Path) -> dict[str, Any]:
         return scipy.io.loadmat(str(path), squeeze_me=False, struct_as_record=False,
                                 chars_as_strings=True)
     except Exception as exc:  # scipy raises many types on corrupt or truncated files
-        raise DataError(f"{path}: not a readable MATLAB file ({type(exc).__name__}: {exc})") from exc
+        raise DataError(f"{path}: not a readable MATLAB file "
+                        f"({type(exc).__name__}: {exc})") from exc
 
 
 def _savemat(path: Path, variables: dict[str, Any], compress: bool = False) -> None:
@@ -131,7 +132,8 @@ def read_body(path: str | os.PathLike) -> tuple[np.ndarray, np.ndarray, np.ndarr
             for j in range(NUM_JOINTS):
                 jt = _scalar(joints[j])
                 try:
-                    state = int(np.asarray(_scalar(jt.trackingState)).astype(np.int64).reshape(-1)[0])
+                    state = int(np.asarray(_scalar(jt.trackingState))
+                                .astype(np.int64).reshape(-1)[0])
                     xyz = _vector(jt.camera, 3)
                 except (AttributeError, ValueError, IndexError) as exc:
                     raise DataError(f"{where}.joints{{{j + 1}}}: malformed joint ({exc})") from None
@@ -207,12 +209,17 @@ def write_depth(path: str | os.PathLike, depth: np.ndarray) -> None:
     _savemat(Path(path), {"depth": d.astype(np.uint16)}, compress=True)
 
 
-def read_rgb(path: str | os.PathLike) -> np.ndarray:
-    """Read ``rgbjpg/NNNN.jpg``: (H, W, 3) uint8 RGB."""
+def read_rgb(path: str | os.PathLike, reduce: int = 1) -> np.ndarray:
+    """Read ``rgbjpg/NNNN.jpg``: (H, W, 3) uint8 RGB, decoded at 1/``reduce`` size (1, 2, 4 or
+    8: libjpeg's DCT scaling, several times faster than decoding full HD and resizing)."""
     import cv2
 
+    flags = {1: cv2.IMREAD_COLOR, 2: cv2.IMREAD_REDUCED_COLOR_2, 4: cv2.IMREAD_REDUCED_COLOR_4,
+             8: cv2.IMREAD_REDUCED_COLOR_8}
+    if reduce not in flags:
+        raise ValueError(f"reduce must be 1, 2, 4 or 8, got {reduce}")
     path = Path(path)
-    img = cv2.imread(str(path), cv2.IMREAD_COLOR)
+    img = cv2.imread(str(path), flags[reduce])
     if img is None:
         raise DataError(f"{path}: missing or not a readable image")
     return cv2.cvtColor(img, cv2.COLOR_BGR2RGB)

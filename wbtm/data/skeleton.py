@@ -29,4 +29,5 @@ def joint_index(name: str) -> int:
     try:
         return JOINT_NAMES.index(name)
     except ValueError:
-        raise KeyError(f"unknown Kinect v2 joint {name!r}; known: {', '.join(JOINT_NAMES)}") from None
+        known = ", ".join(JOINT_NAMES)
+        raise KeyError(f"unknown Kinect v2 joint {name!r}; known: {known}") from None

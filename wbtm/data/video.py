@@ -21,7 +21,8 @@ __all__ = ["Video", "Annotations", "ObjectTrack", "Forgotten", "ActionSpan", "ma
 
 @dataclass(frozen=True)
 class ActionSpan:
-    """One action of the activity: class id (1-based, as in the class table), frames [start, end)."""
+    """One action of the activity: class id (1-based, as in the class table) and frames
+    ``[start, end)``."""
 
     class_id: int
     start: int
@@ -149,13 +150,14 @@ class Video:
         """(T, 25) int8 tracking state of the main person's joints."""
         return self.body_states[:, self.main_body]
 
-    def rgb(self, i: int) -> np.ndarray | None:
-        """Colour frame ``i`` (0-based) as (H, W, 3) uint8 RGB, or None for skeleton-only videos."""
+    def rgb(self, i: int, reduce: int = 1) -> np.ndarray | None:
+        """Colour frame ``i`` (0-based) as (H, W, 3) uint8 RGB, decoded at 1/``reduce`` size
+        (1, 2, 4 or 8), or None for skeleton-only videos."""
         if not self.has_frames or self.path is None:
             return None
         from wbtm.data.matfile import read_rgb
 
-        return read_rgb(self.path / "rgbjpg" / f"{int(self.frame_numbers[i]):04d}.jpg")
+        return read_rgb(self.path / "rgbjpg" / f"{int(self.frame_numbers[i]):04d}.jpg", reduce)
 
     def depth(self, i: int) -> np.ndarray | None:
         """Depth frame ``i`` (0-based) as (H, W) uint16 millimetres, or None when skeleton-only."""

@@ -128,27 +128,10 @@ def _color_reduce(video: Video, requested: int, work_width: int) -> int:
     return r
 
 
-_REDUCED = {1: cv2.IMREAD_COLOR, 2: cv2.IMREAD_REDUCED_COLOR_2, 4: cv2.IMREAD_REDUCED_COLOR_4,
-            8: cv2.IMREAD_REDUCED_COLOR_8}
-
-
 def iter_frames(video: Video, color_reduce: int = 1) -> Iterator[tuple[np.ndarray, np.ndarray]]:
-    """Yield ``(rgb, depth)`` of every frame, colour decoded at 1/``color_reduce`` size.
-
-    Reduced JPEG decoding (libjpeg's DCT scaling) is several times faster than decoding full HD
-    and resizing. It reads ``<video.path>/rgbjpg/NNNN.jpg`` directly, the file
-    ``Video.rgb`` reads.
-    """
+    """Yield ``(rgb, depth)`` of every frame, colour decoded at 1/``color_reduce`` size."""
     for i in range(video.num_frames):
-        if color_reduce > 1 and video.path is not None:
-            p = video.path / "rgbjpg" / f"{int(video.frame_numbers[i]):04d}.jpg"
-            bgr = cv2.imread(str(p), _REDUCED[color_reduce])
-            if bgr is None:
-                raise DataError(f"{p}: missing or not a readable image")
-            rgb = cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB)
-        else:
-            rgb = video.rgb(i)
-        depth = video.depth(i)
+        rgb, depth = video.rgb(i, color_reduce), video.depth(i)
         if rgb is None or depth is None:
             raise DataError(f"{video.path}: frame {i + 1} has no colour or depth image")
         yield rgb, depth
