@@ -14,6 +14,7 @@ from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from wbtm._atomic import atomic_write_bytes
 from wbtm.data import matfile
 from wbtm.data.camera import KinectCamera
 from wbtm.data.errors import DataError, DataWarning
@@ -85,7 +86,7 @@ def write_dataset_meta(root: str | Path, camera: KinectCamera, extra: dict | Non
     """Write wbtm's dataset metadata (calibration at the dataset's resolution, extras)."""
     path = Path(root) / META_FILE
     doc = {"camera": camera.to_dict(), **(extra or {})}
-    matfile._atomic_write(path, json.dumps(doc, indent=1, sort_keys=True).encode())
+    atomic_write_bytes(path, json.dumps(doc, indent=1, sort_keys=True).encode())
     return path
 
 

@@ -15,13 +15,13 @@ from __future__ import annotations
 
 import io
 import os
-import tempfile
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import scipy.io
 
+from wbtm._atomic import atomic_write_bytes
 from wbtm.data.camera import KinectCamera
 from wbtm.data.errors import DataError
 from wbtm.data.skeleton import NUM_BODIES, NUM_JOINTS
@@ -52,19 +52,8 @@ def _savemat(path: Path, variables: dict[str, Any], compress: bool = False) -> N
     scipy.io.savemat(buf, variables, do_compression=compress, oned_as="column")
     data = bytearray(buf.getvalue())
     data[:116] = _HEADER
-    _atomic_write(path, bytes(data))
+    atomic_write_bytes(path, bytes(data))
 
-
-def _atomic_write(path: Path, data: bytes) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 def _variable(path: Path, contents: dict[str, Any], name: str) -> Any:
@@ -235,7 +224,7 @@ def write_rgb(path: str | os.PathLike, rgb: np.ndarray, quality: int = 90) -> No
                            [cv2.IMWRITE_JPEG_QUALITY, int(quality)])
     if not ok:
         raise DataError(f"{path}: JPEG encoding failed")
-    _atomic_write(Path(path), enc.tobytes())
+    atomic_write_bytes(Path(path), enc.tobytes())
 
 
 # -------------------------------------------------------------------- class names and splits

@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from wbtm._atomic import atomic_write_bytes
 from wbtm.data import matfile
 from wbtm.data.camera import KinectCamera
 from wbtm.data.errors import DataError, DataWarning
@@ -159,7 +160,7 @@ def _write_annotations(video_dir: Path, ann: Annotations) -> None:
             "last_frame_box": [float(x) for x in ann.forgotten.last_frame_box]},
         "objects": [o.name for o in ann.objects],
     }
-    matfile._atomic_write(video_dir / ANNOTATIONS_FILE,
+    atomic_write_bytes(video_dir / ANNOTATIONS_FILE,
                           json.dumps(doc, indent=1, sort_keys=True).encode())
     if ann.objects:
         arrays = {}
@@ -171,7 +172,7 @@ def _write_annotations(video_dir: Path, ann: Annotations) -> None:
 
         buf = io.BytesIO()
         np.savez_compressed(buf, **arrays)
-        matfile._atomic_write(video_dir / OBJECTS_FILE, buf.getvalue())
+        atomic_write_bytes(video_dir / OBJECTS_FILE, buf.getvalue())
 
 
 def _read_annotations(video_dir: Path, t: int) -> Annotations | None:

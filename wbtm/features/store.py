@@ -24,6 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
+from wbtm._atomic import atomic_write, atomic_write_bytes
 from wbtm.features.corpus import Corpus, Document
 from wbtm.features.dictionary import Dictionary
 
@@ -79,14 +80,7 @@ def atomic_savez(path: Path, arrays: dict[str, np.ndarray]) -> None:
     for k, v in arrays.items():
         if np.asarray(v).dtype == object:
             raise TypeError(f"{path}: array {k!r} has dtype object; refusing to pickle it")
-    fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            np.savez(f, **arrays)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    atomic_write(path, lambda fh: np.savez(fh, **arrays))
 
 
 def load_npz(path: Path) -> dict[str, np.ndarray]:
@@ -101,14 +95,7 @@ def load_npz(path: Path) -> dict[str, np.ndarray]:
 
 
 def _atomic_text(path: Path, text: str) -> None:
-    fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w") as f:
-            f.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    atomic_write_bytes(path, text.encode())
 
 
 def save_corpus(folder: Path, corpus: Corpus, dictionaries: dict[str, Dictionary] | None = None,

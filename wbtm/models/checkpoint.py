@@ -11,11 +11,12 @@ from __future__ import annotations
 
 import json
 import os
-import tempfile
 from pathlib import Path
 from typing import Any
 
 import torch
+
+from wbtm._atomic import atomic_write
 
 __all__ = ["CheckpointError", "FORMAT", "VERSION", "save_checkpoint", "load_checkpoint",
            "require_compatible"]
@@ -35,25 +36,13 @@ def save_checkpoint(path: str | os.PathLike, tensors: dict[str, torch.Tensor],
     The data goes to a temporary file in the same folder, is flushed to disk, then renamed over
     ``path``: a crash leaves either the old checkpoint or the new one, never half a file.
     """
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     payload = {
         "format": FORMAT,
         "version": VERSION,
         "meta": json.dumps(meta, sort_keys=True),
         "tensors": {k: v.detach().to("cpu").contiguous() for k, v in tensors.items()},
     }
-    fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            torch.save(payload, fh)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
+    return atomic_write(path, lambda fh: torch.save(payload, fh), fsync=True)
 
 
 def load_checkpoint(path: str | os.PathLike,
