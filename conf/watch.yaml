@@ -1,0 +1,19 @@
+# wbtm-watch: watch a frame source, detect forgotten actions with a trained bundle, remind by
+# pointing the laser. Example (everything simulated; runtime=sim because a replay's skeleton
+# stream stops at its last frame, and runtime/default's interlock refuses the laser once the
+# bodies are older than safety.heads_stale_s):
+#   wbtm-watch source=replay source.path=DATA/office/data_10-56-19 runtime=sim
+#     runtime.serial_url=ptsim:// checkpoint=RUN/office/model.pt corpus=FEATURES/office
+#     data_root=DATA
+defaults:
+  - watch_schema
+  - runtime: default
+  - source: replay
+  - eval: default              # detection settings shared with wbtm-eval (frame_rule, locate...)
+  - _self_
+checkpoint: ""                 # wbtm-train's model.pt (any model: wbtm, catm, lda, hmm)
+corpus: ""                     # the scene folder written by wbtm-features (corpus + dictionaries)
+data_root: ""                  # the dataset of the corpus: threshold, class names, training frames
+threshold: null                # fixed forget_score threshold (null: chosen on data_root's training split)
+device: cpu
+remind_without_box: false      # also report a forgotten action whose object was not found
