@@ -261,3 +261,17 @@ def test_no_scene_folders_is_an_error(tmp_path):
     (tmp_path / "random").mkdir()
     with pytest.raises(DataError, match="no scene folders"):
         open_dataset(tmp_path)
+
+
+def test_recording_in_a_wbtm_dataset_takes_its_calibration(tmp_path):
+    from wbtm.data import write_dataset_meta
+
+    small = KinectCamera().resized(depth_size=(256, 212), color_size=(480, 270))
+    write_dataset_meta(tmp_path, small, {"generator": "test"})
+    d = write_video(tmp_path, _video(t=3))
+    assert load_video(d).camera == small
+    assert open_dataset(tmp_path).camera == small
+    assert load_video(d, camera=KinectCamera()).camera == KinectCamera()
+    (tmp_path / "wbtm_dataset.json").write_text("{not json")
+    with pytest.raises(DataError, match="wbtm_dataset.json: malformed metadata"):
+        load_video(d)

@@ -18,13 +18,12 @@ from wbtm._atomic import atomic_write_bytes
 from wbtm.data import matfile
 from wbtm.data.camera import KinectCamera
 from wbtm.data.errors import DataError, DataWarning
-from wbtm.data.recording import load_video, scene_of_folder
+from wbtm.data.recording import META_FILE, load_video, read_dataset_meta, scene_of_folder
 from wbtm.data.video import Video
 
 __all__ = ["Scene", "Dataset", "open_dataset", "write_dataset_meta", "write_class_names",
            "write_split", "META_FILE"]
 
-META_FILE = "wbtm_dataset.json"
 _KNOWN_FOLDERS = ("office", "kitchen1", "kitchen2")
 
 
@@ -116,13 +115,7 @@ def open_dataset(root: str | Path) -> Dataset:
     root = Path(root)
     if not root.is_dir():
         raise DataError(f"{root}: dataset folder not found")
-    meta, camera = {}, KinectCamera()
-    if (root / META_FILE).is_file():
-        try:
-            meta = json.loads((root / META_FILE).read_text())
-            camera = KinectCamera.from_dict(meta["camera"]) if "camera" in meta else camera
-        except (ValueError, KeyError, TypeError) as exc:
-            raise DataError(f"{root / META_FILE}: malformed metadata ({exc})") from None
+    meta, camera = read_dataset_meta(root)
     dirs = sorted(p for p in root.iterdir() if p.is_dir() and not p.name.startswith("."))
     label_scenes = {p.name[: -len("_class")] for p in dirs if p.name.endswith("_class")}
     folders = [p for p in dirs if not p.name.endswith("_class")

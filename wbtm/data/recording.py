@@ -23,8 +23,10 @@ from wbtm.data.camera import KinectCamera
 from wbtm.data.errors import DataError, DataWarning
 from wbtm.data.video import ActionSpan, Annotations, Forgotten, ObjectTrack, Video, main_body_slot
 
-__all__ = ["load_video", "write_video", "scene_of_folder", "label_path"]
+__all__ = ["load_video", "write_video", "scene_of_folder", "label_path", "read_dataset_meta",
+           "META_FILE"]
 
+META_FILE = "wbtm_dataset.json"
 ANNOTATIONS_FILE = "wbtm_annotations.json"
 OBJECTS_FILE = "wbtm_objects.npz"
 _FRAME = re.compile(r"^(\d+)\.(jpg|mat)$")
@@ -33,6 +35,20 @@ _FRAME = re.compile(r"^(\d+)\.(jpg|mat)$")
 def scene_of_folder(folder: str) -> str:
     """``kitchen2`` -> ``kitchen``: the scene whose class table and split a folder belongs to."""
     return folder.rstrip("0123456789") or folder
+
+
+def read_dataset_meta(root: Path) -> tuple[dict, KinectCamera]:
+    """wbtm's dataset metadata in ``root`` and the calibration it records (the published Kinect
+    calibration when there is no metadata file)."""
+    path = root / META_FILE
+    if not path.is_file():
+        return {}, KinectCamera()
+    try:
+        meta = json.loads(path.read_text())
+        camera = KinectCamera.from_dict(meta["camera"]) if "camera" in meta else KinectCamera()
+    except (ValueError, KeyError, TypeError) as exc:
+        raise DataError(f"{path}: malformed metadata ({exc})") from None
+    return meta, camera
 
 
 def label_path(video_dir: Path) -> Path:
@@ -84,7 +100,8 @@ def load_video(path: str | Path, scene: str | None = None, camera: KinectCamera 
     ----------
     path : folder ``<root>/<scene folder>/<name>`` holding ``body.mat``.
     scene : the scene name; default: the parent folder's name without trailing digits.
-    camera : calibration; default: the published Kinect v2 calibration.
+    camera : calibration; default: the dataset's (``wbtm_dataset.json`` two levels up), else
+        the published Kinect v2 calibration.
     class_names : if given, label ids are checked against this table (id i = entry i - 1).
 
     Raises
@@ -103,6 +120,8 @@ def load_video(path: str | Path, scene: str | None = None, camera: KinectCamera 
     if not tracked.any():
         raise DataError(f"{video_dir / 'body.mat'}: no body is tracked in any frame")
     numbers, has_frames = _frame_numbers(video_dir, t)
+    if camera is None:
+        camera = read_dataset_meta(video_dir.parent.parent)[1]
     labels = None
     gnd = label_path(video_dir)
     if gnd.is_file():
@@ -118,7 +137,7 @@ def load_video(path: str | Path, scene: str | None = None, camera: KinectCamera 
     return Video(name=video_dir.name, scene=scene or scene_of_folder(video_dir.parent.name),
                  bodies=bodies, body_tracked=tracked, body_states=states,
                  main_body=main_body_slot(tracked), labels=labels, frame_numbers=numbers,
-                 path=video_dir, camera=camera or KinectCamera(),
+                 path=video_dir, camera=camera,
                  annotations=_read_annotations(video_dir, t), has_frames=has_frames)
 
 

@@ -295,26 +295,38 @@ def build_corpus(dataset: Dataset, scene: str, spec: FeaturesSpec | None = None,
             tol=spec.kmeans_tol, batch=spec.kmeans_batch, device=spec.device,
             standardize=spec.standardize, pca_dims=spec.object_pca_dims)
     has_obj = "object" in dictionaries
-    docs = []
-    for n in train + test:
-        vf = feats[n]
-        hf = human_cache.pop(n) if n in human_cache else vf.human_features()
-        hw = dictionaries["human"].assign(hf, spec.device, spec.kmeans_batch)
-        ow = boxes = None
-        if has_obj and n in obj_cache:
-            of, has, boxes = obj_cache.pop(n)
-            ow = np.full(len(vf.clips), MISSING_WORD, np.int64)
-            if has.any():
-                ow[has] = dictionaries["object"].assign(of[has], spec.device, spec.kmeans_batch)
-        docs.append(Document(name=n, human_words=hw, timestamps=vf.clips.timestamps.copy(),
-                             object_words=ow, frame_ranges=vf.clips.frame_ranges.copy(),
-                             object_boxes=boxes, frame_features=vf.frame_features(),
-                             labels=vf.labels))
+    docs = [document_from_features(feats[n], dictionaries, spec, human=human_cache.pop(n, None),
+                                   objects=obj_cache.pop(n, None) if has_obj else None)
+            for n in train + test]
     meta = {"train": train, "test": test, "skipped": skipped, "spec_hash": spec_hash(spec),
             "video_keys": keys, "spec": spec.to_dict()}
     corpus = Corpus(tuple(docs), spec.n_human_words,
                     spec.n_object_words if has_obj else 0, scene, meta)
     return corpus, dictionaries
+
+
+def document_from_features(vf: VideoFeatures, dictionaries: dict[str, Dictionary],
+                           spec: FeaturesSpec, name: str | None = None,
+                           human: np.ndarray | None = None,
+                           objects: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+                           ) -> Document:
+    """One video's features as a document: each clip's word is its nearest dictionary centre.
+
+    ``human`` / ``objects`` are ``vf.human_features()`` / ``vf.object_features(spec)`` when the
+    caller has them already. Object words are ``MISSING_WORD`` for clips without an object, and
+    None when there is no object dictionary or the video has no object tracks.
+    """
+    hf = vf.human_features() if human is None else human
+    hw = dictionaries["human"].assign(hf, spec.device, spec.kmeans_batch)
+    ow = boxes = None
+    if "object" in dictionaries and (objects is not None or vf.objects is not None):
+        of, has, boxes = vf.object_features(spec) if objects is None else objects
+        ow = np.full(len(vf.clips), MISSING_WORD, np.int64)
+        if has.any():
+            ow[has] = dictionaries["object"].assign(of[has], spec.device, spec.kmeans_batch)
+    return Document(name=name or vf.name, human_words=hw, timestamps=vf.clips.timestamps.copy(),
+                    object_words=ow, frame_ranges=vf.clips.frame_ranges.copy(),
+                    object_boxes=boxes, frame_features=vf.frame_features(), labels=vf.labels)
 
 
 def corpus_key(dataset: Dataset, scene: str, spec: FeaturesSpec) -> str:

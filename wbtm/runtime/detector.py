@@ -59,10 +59,10 @@ from wbtm.eval.mapping import fit_mapping
 from wbtm.eval.metrics import forgotten_correct, frame_predictions
 from wbtm.eval.protocol import VideoTruth
 from wbtm.eval.spec import EvalSpec
-from wbtm.features.corpus import MISSING_WORD, Corpus, Document
+from wbtm.features.corpus import Corpus, Document
 from wbtm.features.dictionary import Dictionary
 from wbtm.features.objects import ObjectTracker
-from wbtm.features.pipeline import VideoFeatures
+from wbtm.features.pipeline import VideoFeatures, document_from_features
 from wbtm.features.spec import FeaturesSpec
 from wbtm.inference.locate import locate_object
 from wbtm.inference.patching import Detection, SegmentBank, choose_threshold, detect
@@ -380,18 +380,7 @@ class ModelDetector:
             self._tracker = None
             self._track_ok = False  # the tracker is spent; document() is final per activity
         vf = VideoFeatures(name, "", clips, skel, tracks, None)
-        words = self.dictionaries["human"].assign(vf.human_features(), self.device,
-                                                  fs.kmeans_batch)
-        ow = boxes = None
-        if tracks is not None:
-            of, has, boxes = vf.object_features(fs)
-            ow = np.full(len(clips), MISSING_WORD, np.int64)
-            if has.any():
-                ow[has] = self.dictionaries["object"].assign(of[has], self.device,
-                                                             fs.kmeans_batch)
-        return Document(name=name, human_words=words, timestamps=clips.timestamps.copy(),
-                        object_words=ow, frame_ranges=clips.frame_ranges.copy(),
-                        object_boxes=boxes, frame_features=vf.frame_features())
+        return document_from_features(vf, self.dictionaries, replace(fs, device=self.device))
 
     def detect(self) -> Reminder | None:
         """Algorithm 1 on the activity fed since the last reset: a :class:`Reminder` with the

@@ -14,6 +14,7 @@ import itertools
 import json
 import statistics
 import sys
+import threading
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -260,7 +261,22 @@ def run_watch(spec: RuntimeSpec, source: FrameSource, detector: Detector,
                 rig.set_scene(scene_from_frame(frame.color, frame.depth,
                                                {rem.object_name: rem.box}, camera,
                                                spec.sim.scene_width))
-            return _inner(rem, frame)
+            # The simulated rig looks at this frame frozen, so the person in it stays where the
+            # frame has them: keep the interlock fed with those bodies while pointing even when
+            # a finite replay has ended (only for the simulated device, never for hardware).
+            stop = threading.Event()
+
+            def refresh() -> None:
+                while not stop.wait(0.2):
+                    runtime.device.update_bodies(frame.bodies, camera)
+
+            feeder = threading.Thread(target=refresh, daemon=True)
+            feeder.start()
+            try:
+                return _inner(rem, frame)
+            finally:
+                stop.set()
+                feeder.join()
 
     with runtime, laser_guard(runtime.device):
         report = watch(source, detector, spec.watch, pointer=pointer, out=out,
