@@ -301,6 +301,35 @@ def _picture(scene: SceneData, doc: Document, det: Detection) -> np.ndarray | No
                              caption=f"{doc.name}: class {det.action_class}")
 
 
+def _retrieved_labels(bank: SegmentBank, det: Detection) -> np.ndarray | None:
+    """Ground-truth frame labels of the training segment a detection retrieved."""
+    if det.video is None or det.start is None or det.end is None:
+        return None
+    return bank.frame_labels(det.video, det.start, det.end)
+
+
+def choose_run_threshold(estimator: Estimator, docs: Sequence[Document],
+                         assignments: Sequence[Assignment], bank: SegmentBank,
+                         truth_of: Callable[[str], VideoTruth], mapping: np.ndarray | None,
+                         spec: EvalSpec) -> float | None:
+    """The forget_score threshold maximising FA-Acc of Algorithm 1 on the training videos that
+    ``spec.threshold_videos`` selects (never retrieving from the query's own video); None when
+    no training video qualifies."""
+    scores, oks, forgot = [], [], []
+    for doc, a in zip(docs, assignments, strict=True):
+        truth = truth_of(doc.name)
+        if spec.threshold_videos == "forgotten" and not truth.forgotten_class:
+            continue
+        det = detect(doc, a, estimator, bank, -math.inf, mapping, spec.include_video_ends,
+                     exclude_video=doc.name, frame_rule=spec.frame_rule,
+                     min_run_clips=spec.min_run_clips)
+        scores.append(det.score)
+        oks.append(det.video is not None
+                   and forgotten_correct(truth.forgotten_class, True, _retrieved_labels(bank, det)))
+        forgot.append(bool(truth.forgotten_class))
+    return choose_threshold(scores, oks, forgot) if scores else None
+
+
 def evaluate_run(
     estimator: Estimator,
     scene: SceneData,
@@ -331,26 +360,9 @@ def evaluate_run(
 
     bank = SegmentBank.from_corpus(scene.train, train_a, spec.frame_rule, spec.min_run_clips)
 
-    def retrieved_labels(det: Detection) -> np.ndarray | None:
-        if det.video is None or det.start is None or det.end is None:
-            return None
-        return bank.frame_labels(det.video, det.start, det.end)
-
-    scores, oks, forgot = [], [], []
-    for doc, a in zip(train_docs, train_a, strict=True):
-        truth = scene.truth_of(doc.name)
-        if spec.threshold_videos == "forgotten" and not truth.forgotten_class:
-            continue
-        det = detect(doc, a, estimator, bank, -math.inf, mapping, spec.include_video_ends,
-                     exclude_video=doc.name, frame_rule=spec.frame_rule,
-                     min_run_clips=spec.min_run_clips)
-        scores.append(det.score)
-        oks.append(det.video is not None
-                   and forgotten_correct(truth.forgotten_class, True, retrieved_labels(det)))
-        forgot.append(bool(truth.forgotten_class))
-    if scores:
-        threshold = choose_threshold(scores, oks, forgot)
-    else:  # nothing to choose on: claim whenever there is a candidate, and say so
+    threshold = choose_run_threshold(estimator, train_docs, train_a, bank, scene.truth_of,
+                                     mapping, spec)
+    if threshold is None:  # nothing to choose on: claim whenever there is a candidate, say so
         warnings.warn(
             f"scene {scene.name!r}: no training video for the forget_score threshold "
             f"(eval.threshold_videos={spec.threshold_videos!r}); using -inf", stacklevel=2)
@@ -366,7 +378,7 @@ def evaluate_run(
                    frame_rule=spec.frame_rule, min_run_clips=spec.min_run_clips),
             threshold,
         )
-        seg_labels = retrieved_labels(det) if det.forgotten else None
+        seg_labels = _retrieved_labels(bank, det) if det.forgotten else None
         fa_ok = forgotten_correct(truth.forgotten_class, det.forgotten, seg_labels)
         fa.append(fa_ok)
         fo_ok = None

@@ -56,8 +56,8 @@ import numpy as np
 from wbtm.data.camera import KinectCamera
 from wbtm.data.skeleton import BONES
 from wbtm.eval.mapping import fit_mapping
-from wbtm.eval.metrics import forgotten_correct, frame_predictions
-from wbtm.eval.protocol import VideoTruth
+from wbtm.eval.metrics import frame_predictions
+from wbtm.eval.protocol import VideoTruth, choose_run_threshold
 from wbtm.eval.spec import EvalSpec
 from wbtm.features.corpus import Corpus, Document
 from wbtm.features.dictionary import Dictionary
@@ -65,7 +65,7 @@ from wbtm.features.objects import ObjectTracker
 from wbtm.features.pipeline import VideoFeatures, document_from_features
 from wbtm.features.spec import FeaturesSpec
 from wbtm.inference.locate import locate_object
-from wbtm.inference.patching import Detection, SegmentBank, choose_threshold, detect
+from wbtm.inference.patching import Detection, SegmentBank, detect
 from wbtm.models.base import Assignment, Estimator
 from wbtm.runtime.sources import Frame
 from wbtm.runtime.watch import Reminder
@@ -133,24 +133,17 @@ def calibrate(estimator: Estimator, train: Corpus, assignments: Sequence[Assignm
         mapping = fit_mapping(frames, [d.labels for d in train.documents], k)
     if threshold is not None:
         return Calibration(float(threshold), _tuple(mapping), 0)
-    scores, oks, forgot = [], [], []
-    for doc in train.documents:
-        t = truth.get(doc.name, VideoTruth())
-        if spec.threshold_videos == "forgotten" and not t.forgotten_class:
-            continue
-        det = detect(doc, by_name[doc.name], estimator, bank, -math.inf, mapping,
-                     spec.include_video_ends, exclude_video=doc.name,
-                     frame_rule=spec.frame_rule, min_run_clips=spec.min_run_clips)
-        seg = None if det.video is None else bank.frame_labels(det.video, det.start, det.end)
-        scores.append(det.score)
-        oks.append(det.video is not None and forgotten_correct(t.forgotten_class, True, seg))
-        forgot.append(bool(t.forgotten_class))
-    if not scores:
+    chosen = choose_run_threshold(estimator, train.documents,
+                                  [by_name[d.name] for d in train.documents], bank,
+                                  lambda name: truth.get(name, VideoTruth()), mapping, spec)
+    if chosen is None:
         warnings.warn("ModelDetector: no training video with a forgotten action to choose the "
                       "forget_score threshold on (give data_root= or threshold=); using -inf",
                       RuntimeWarning, stacklevel=2)
         return Calibration(-math.inf, _tuple(mapping), 0)
-    return Calibration(choose_threshold(scores, oks, forgot), _tuple(mapping), len(scores))
+    n_used = sum(1 for d in train.documents if spec.threshold_videos != "forgotten"
+                 or truth.get(d.name, VideoTruth()).forgotten_class)
+    return Calibration(chosen, _tuple(mapping), n_used)
 
 
 def _tuple(mapping: np.ndarray | None) -> tuple[int, ...] | None:
