@@ -15,7 +15,7 @@ TORCH  ?= torch==2.13.0
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet "$(TORCH)"
-	$(PY) -m pip install --quiet -e ".[dev,launchers]"
+	$(PY) -m pip install --quiet -e ".[dev,launchers,bench]"
 	touch $(STAMP)
 
 test: $(STAMP)
@@ -25,7 +25,6 @@ demo: $(STAMP)
 	$(VENV)/bin/wbtm-eval experiment=demo
 
 bench: $(STAMP)
-	$(PY) -m pip install --quiet -e ".[dev,bench]"
 	$(VENV)/bin/wbtm-bench
 
 clean-venv:

@@ -270,7 +270,8 @@ def test_recording_in_a_wbtm_dataset_takes_its_calibration(tmp_path):
     write_dataset_meta(tmp_path, small, {"generator": "test"})
     d = write_video(tmp_path, _video(t=3))
     assert load_video(d).camera == small
-    assert open_dataset(tmp_path).camera == small
+    with pytest.warns(DataWarning, match="kitchen_split.mat: not found"):
+        assert open_dataset(tmp_path).camera == small
     assert load_video(d, camera=KinectCamera()).camera == KinectCamera()
     (tmp_path / "wbtm_dataset.json").write_text("{not json")
     with pytest.raises(DataError, match="wbtm_dataset.json: malformed metadata"):
