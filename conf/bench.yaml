@@ -1,4 +1,4 @@
-# wbtm-bench: figures and same-run ratios of every suite (models, hmm, features, sim, runtime).
+# wbtm-bench: figures and same-run ratios of every suite (models, hmm, features, sim, runtime, eval).
 defaults:
   - bench_schema
   - _self_

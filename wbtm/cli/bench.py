@@ -24,6 +24,7 @@ SUITES = {
     "features": "wbtm.features.bench",
     "sim": "wbtm.sim.bench",
     "runtime": "wbtm.runtime.bench",
+    "eval": "wbtm.eval.bench",
 }
 
 
