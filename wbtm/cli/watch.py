@@ -25,8 +25,9 @@ __all__ = ["main", "WatchApp"]
 @dataclass
 class WatchApp:
     """``threshold``: a fixed forget_score threshold (null: chosen on the training split's
-    forgotten videos, which needs ``data_root``); ``remind_without_box``: also report a
-    forgotten action whose object was not found (nothing is pointed at then)."""
+    forgotten videos, which needs ``data_root``, by default the dataset a replayed recording
+    sits in); ``remind_without_box``: also report a forgotten action whose object was not
+    found (nothing is pointed at then)."""
 
     runtime: Any = None
     source: Any = None
@@ -53,20 +54,30 @@ class _Tee:
             st.flush()
 
 
-def _camera(cfg: Any, source: Any) -> Any:
-    """The Kinect calibration of the frames: the dataset's (``data_root``, or the dataset a
-    replayed recording sits in: ``<root>/<scene folder>/<name>``), else the replay's own."""
-    from wbtm.data import open_dataset
-
-    roots = [Path(cfg.data_root).expanduser()] if cfg.data_root else []
+def _data_root(cfg: Any, source: Any) -> Path | None:
+    """``data_root``, else the dataset a replayed recording sits in (``<root>/<scene folder>/
+    <name>`` with a split file): its training split calibrates the threshold."""
+    if cfg.data_root:
+        return Path(cfg.data_root).expanduser()
     path = getattr(source, "path", None)
     if path is not None:
-        roots.append(Path(path).expanduser().resolve().parent.parent)
-    for root in roots:
-        if (root / "wbtm_dataset.json").is_file():
-            return open_dataset(root).camera
+        root = Path(path).expanduser().resolve().parent.parent
+        if any(root.glob("*_split.mat")):
+            return root
+    return None
+
+
+def _camera(root: Path | None, source: Any) -> Any:
+    """The Kinect calibration of the frames: a replayed recording's own (``load_video`` takes
+    its dataset's), else the dataset's, else None (the published calibration)."""
     video = getattr(source, "video", None)
-    return getattr(video, "camera", None)
+    if video is not None:
+        return video.camera
+    if root is not None:
+        from wbtm.data import open_dataset
+
+        return open_dataset(root).camera
+    return None
 
 
 @hydra_app("watch", WatchApp)
@@ -95,10 +106,10 @@ def main(cfg) -> int:
             source = make_source(cfg.source)
         except (ValueError, TypeError) as exc:
             raise ConfigError(str(exc)) from None
-        camera = _camera(cfg, source)
+        root = _data_root(cfg, source)
+        camera = _camera(root, source)
         detector = ModelDetector.from_paths(
-            Path(cfg.checkpoint).expanduser(), Path(cfg.corpus).expanduser(),
-            Path(cfg.data_root).expanduser() if cfg.data_root else None, spec=spec,
+            Path(cfg.checkpoint).expanduser(), Path(cfg.corpus).expanduser(), root, spec=spec,
             threshold=cfg.threshold, camera=camera, device=cfg.device,
             remind_without_box=bool(cfg.remind_without_box))
         with open(output_dir() / "events.jsonl", "w") as log:
