@@ -103,3 +103,14 @@ def test_train_prints_config_and_bad_overrides_fail_fast(tmp_path):
     assert "n_action_topicz" in bad.stderr and "Traceback" not in bad.stderr
     typo = _run("train.n_sweeps=lots", f"hydra.run.dir={tmp_path}/r2", cwd=tmp_path)
     assert typo.returncode != 0 and "n_sweeps" in typo.stderr
+
+
+def test_package_errors_are_one_line_and_exit_2(tmp_path):
+    proc = subprocess.run(
+        [sys.executable, "-c", "import sys; from wbtm.cli.features import main; "
+         "sys.argv[0] = 'wbtm-features'; main()", f"data.root={tmp_path}/missing",
+         f"hydra.run.dir={tmp_path}/run"], capture_output=True, text=True, cwd=tmp_path,
+        timeout=120)
+    assert proc.returncode == 2
+    assert "wbtm-features: error:" in proc.stderr and "dataset folder not found" in proc.stderr
+    assert "Traceback" not in proc.stderr

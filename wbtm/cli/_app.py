@@ -1,5 +1,5 @@
 """What every wbtm Hydra app shares: the shipped config tree, schema registration, the run
-directory, and turning the package's known errors into a one-line message and exit status 2."""
+directory, and turning the package's own errors into a one-line message and exit status 2."""
 
 from __future__ import annotations
 
@@ -8,31 +8,21 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-__all__ = ["hydra_app", "NotImplementedYet", "output_dir", "KNOWN_ERRORS"]
+__all__ = ["hydra_app", "output_dir", "known_errors"]
 
 CONFIG_PATH = "pkg://wbtm.conf"
 
 
-class NotImplementedYet(RuntimeError):
-    """The app's capability is not built yet: it says so and exits non-zero, never pretends."""
-
-
-def _known_errors() -> tuple[type[BaseException], ...]:
+def known_errors() -> tuple[type[BaseException], ...]:
+    """The package's own exceptions: reported as one line and exit status 2, no traceback."""
     from wbtm.config import ConfigError
     from wbtm.data.errors import DataError
+    from wbtm.features.store import CorpusFormatError
     from wbtm.models.checkpoint import CheckpointError
+    from wbtm.runtime.errors import DeviceError, ProtocolError, SafetyError
 
-    errors: list[type[BaseException]] = [ConfigError, DataError, CheckpointError,
-                                         NotImplementedYet]
-    try:
-        from wbtm.runtime.errors import RuntimeFault  # the runtime's device/protocol faults
-        errors.append(RuntimeFault)
-    except ImportError:
-        pass
-    return tuple(errors)
-
-
-KNOWN_ERRORS = _known_errors
+    return (ConfigError, DataError, CorpusFormatError, CheckpointError, DeviceError,
+            ProtocolError, SafetyError)
 
 
 def output_dir() -> Path:
@@ -61,7 +51,7 @@ def hydra_app(name: str, schema: type
         def main(cfg: Any) -> Any:
             try:
                 status = body(cfg)
-            except KNOWN_ERRORS() as exc:
+            except known_errors() as exc:
                 print(f"wbtm-{name}: error: {exc}", file=sys.stderr)
                 sys.exit(2)
             if status:
