@@ -226,14 +226,6 @@ def scene_data(dataset: Any, scene: str, corpus: Corpus, cache_videos: int = 8) 
                      truth, tuple(sc.class_names), frames if has_frames else None)
 
 
-def _num_frames(doc: Document) -> int:
-    if doc.labels is not None:
-        return int(len(doc.labels))
-    if doc.frame_features is not None:
-        return int(doc.frame_features.shape[0])
-    return int(np.asarray(doc.frame_ranges)[-1, 1]) if doc.num_clips else 0
-
-
 def _check_corpus(corpus: Corpus, scene: str, split: str) -> None:
     for doc in corpus.documents:
         for attr in ("labels", "frame_ranges", "frame_features"):
@@ -250,7 +242,7 @@ def _frames_of(
     out = []
     for doc, a in zip(docs, assigns, strict=True):
         conf = clip_confidence(a.action_topics, a.action_probs)
-        out.append(frame_predictions(a.action_topics, doc.frame_ranges, _num_frames(doc),
+        out.append(frame_predictions(a.action_topics, doc.frame_ranges, doc.num_frames,
                                      conf, rule))
     return out
 
@@ -279,7 +271,7 @@ def _read(scene: SceneData, video: str, frame: int | None) -> np.ndarray | None:
 
 
 def _locate(scene: SceneData, doc: Document, det: Detection, spec: EvalSpec) -> Detection:
-    current = _read(scene, doc.name, _num_frames(doc) - 1)
+    current = _read(scene, doc.name, doc.num_frames - 1)
     if current is None:
         return replace(det, object_box=det.query_box,
                        box_source=None if det.query_box is None else "query_box")
@@ -292,7 +284,7 @@ def _locate(scene: SceneData, doc: Document, det: Detection, spec: EvalSpec) -> 
 
 
 def _picture(scene: SceneData, doc: Document, det: Detection) -> np.ndarray | None:
-    current = _read(scene, doc.name, _num_frames(doc) - 1)
+    current = _read(scene, doc.name, doc.num_frames - 1)
     if current is None or det.video is None or det.start is None or det.end is None:
         return None
     idx = sorted({det.start, (det.start + det.end - 1) // 2, det.end - 1})
@@ -414,7 +406,7 @@ def _write_predictions(out: Path, scene: SceneData, runs: Sequence[RunResult],
     seeds = list(spec.seeds)
     kmax = max((len(r.topic_classes) for r in runs), default=0)
     for doc in scene.test.documents:
-        t = _num_frames(doc)
+        t = doc.num_frames
         topic = np.full((len(methods), len(seeds), t), -1, np.int64)
         cls = np.zeros((len(methods), len(seeds), t), np.int64)
         conf = np.zeros((len(methods), len(seeds), t), np.float64)

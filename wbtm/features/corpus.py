@@ -58,6 +58,17 @@ class Document:
     def num_clips(self) -> int:
         return int(self.human_words.shape[0])
 
+    @property
+    def num_frames(self) -> int:
+        """T: from the per-frame labels or features, else the end of the last clip."""
+        if self.labels is not None:
+            return int(len(self.labels))
+        if self.frame_features is not None:
+            return int(np.shape(self.frame_features)[0])
+        if self.frame_ranges is None or not self.num_clips:
+            return 0
+        return int(np.asarray(self.frame_ranges)[:, 1].max())
+
 
 @dataclass(frozen=True, eq=False)
 class Corpus:

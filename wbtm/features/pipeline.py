@@ -29,6 +29,7 @@ import cv2
 import numpy as np
 import torch
 
+from wbtm._atomic import replace_dir
 from wbtm.data import DataError, Dataset, Video, load_video, open_dataset
 from wbtm.data.recording import label_path
 from wbtm.features.clips import Clips, make_clips
@@ -347,14 +348,7 @@ def _copy_tree(src: Path, dst: Path) -> None:
             os.link(f, tmp / f.name)
         except OSError:
             shutil.copy2(f, tmp / f.name)
-    old = None
-    if dst.exists():
-        old = dst.with_name(dst.name + f".old-{os.getpid()}")
-        shutil.rmtree(old, ignore_errors=True)
-        os.replace(dst, old)
-    os.replace(tmp, dst)
-    if old is not None:
-        shutil.rmtree(old, ignore_errors=True)
+    replace_dir(tmp, dst)
 
 
 def run_features(dataset_root: Path, spec: FeaturesSpec, out_dir: Path,

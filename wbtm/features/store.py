@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from wbtm._atomic import atomic_write, atomic_write_bytes
+from wbtm._atomic import atomic_write, atomic_write_bytes, replace_dir
 from wbtm.features.corpus import Corpus, Document
 from wbtm.features.dictionary import Dictionary
 
@@ -132,13 +132,7 @@ def save_corpus(folder: Path, corpus: Corpus, dictionaries: dict[str, Dictionary
         np.savez(tmp / "corpus.npz", **arrays)
         np.savez(tmp / "dictionaries.npz", **dict_arrays)
         (tmp / "corpus.json").write_text(text)
-        old = None
-        if folder.exists():
-            old = folder.with_name(f"{folder.name}.old-{os.getpid()}-{id(tmp)}")
-            os.replace(folder, old)
-        os.replace(tmp, folder)
-        if old is not None:
-            shutil.rmtree(old, ignore_errors=True)
+        replace_dir(tmp, folder)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise

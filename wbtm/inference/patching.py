@@ -156,14 +156,6 @@ def _smoothed(assignment: Assignment, min_run: int) -> Assignment:
     return replace(assignment, action_topics=smooth_runs(assignment.action_topics, min_run))
 
 
-def _num_frames(document: Document, ranges: np.ndarray) -> int:
-    if document.frame_features is not None:
-        return int(np.shape(document.frame_features)[0])
-    if document.labels is not None:
-        return int(len(document.labels))
-    return int(ranges[:, 1].max()) if ranges.size else 0
-
-
 def clip_segments(
     document: Document, assignment: Assignment, frame_rule: str = "centre"
 ) -> list[QuerySegment]:
@@ -179,7 +171,7 @@ def clip_segments(
     if topics.size == 0:
         return []
     rule = "centre" if frame_rule == "centre" else "start"
-    idx = frame_clip_index(ranges, _num_frames(document, ranges), rule)
+    idx = frame_clip_index(ranges, document.num_frames, rule)
     covered = np.flatnonzero(idx >= 0)
     clip_of = idx[covered]  # non-decreasing
     change = np.flatnonzero(np.diff(topics)) + 1

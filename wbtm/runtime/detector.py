@@ -105,14 +105,6 @@ def train_documents(corpus: Corpus) -> Corpus:
     return replace(corpus, documents=tuple(d for d in corpus.documents if d.name in names))
 
 
-def _num_frames(doc: Document) -> int:
-    if doc.labels is not None:
-        return int(len(doc.labels))
-    if doc.frame_features is not None:
-        return int(np.shape(doc.frame_features)[0])
-    return int(np.asarray(doc.frame_ranges)[-1, 1]) if doc.num_clips else 0
-
-
 def calibrate(estimator: Estimator, train: Corpus, assignments: Sequence[Assignment],
               bank: SegmentBank, truth: Mapping[str, VideoTruth], spec: EvalSpec,
               threshold: float | None = None) -> Calibration:
@@ -128,7 +120,7 @@ def calibrate(estimator: Estimator, train: Corpus, assignments: Sequence[Assignm
     mapping = None
     if all(d.labels is not None and d.frame_ranges is not None for d in train.documents):
         frames = [frame_predictions(by_name[d.name].action_topics, d.frame_ranges,
-                                    _num_frames(d), None, spec.frame_rule)[0]
+                                    d.num_frames, None, spec.frame_rule)[0]
                   for d in train.documents]
         mapping = fit_mapping(frames, [d.labels for d in train.documents], k)
     if threshold is not None:

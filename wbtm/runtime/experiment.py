@@ -37,6 +37,8 @@ from typing import Any
 
 import numpy as np
 
+from wbtm.eval.metrics import box_iou
+
 __all__ = ["ExperimentSpec", "experiment_sim_spec", "run_robot_experiment", "summarise"]
 
 
@@ -78,12 +80,6 @@ def experiment_sim_spec(test_forgotten: int = 12, **overrides: Any):
     splits = [SceneSplit(s.scene, s.train_full, s.train_forgotten, 0, test_forgotten)
               for s in base.splits]
     return preset("small", splits=[dataclasses.asdict(s) for s in splits], **overrides)
-
-
-def _box_iou(a, b) -> float:
-    from wbtm.eval.metrics import box_iou
-
-    return box_iou(a, b)
 
 
 def summarise(trials: list[dict]) -> dict:
@@ -243,10 +239,10 @@ def run_robot_experiment(out: str | Path, dataset_root: str | Path | None = None
                                "threshold": thresholds[s], "reminded": claimed,
                                "candidate": rem is not None, "detection": diag}
         if diag.get("query_box") is not None:
-            diag["query_box_iou"] = _box_iou(truth_box, diag["query_box"])
+            diag["query_box_iou"] = box_iou(truth_box, diag["query_box"])
         frame = -1 if rem is None else int(rem.frame_index)
         if rem is not None:
-            iou = _box_iou(truth_box, rem.box)
+            iou = box_iou(truth_box, rem.box)
             rec.update(class_id=rem.class_id, class_name=rem.class_name,
                        box=[round(v, 2) for v in rem.box], score=rem.score,
                        frame_index=frame, class_correct=rem.class_id == f.class_id,
