@@ -177,6 +177,23 @@ def test_detect_hand_worked():
     assert d["reference_box"] == [2.0, 2.0, 3.0, 3.0] and d["threshold"] is None  # -inf -> None
 
 
+def test_detect_skips_topics_without_training_segments():
+    # K = 5: topic 4 is missing from the query too, but no training segment has it. Its three
+    # tuples rank first; were they kept they would fill the top three and nothing could be
+    # retrieved. Skipped, the top three are the hand-worked ones above: t2 at b1 with 7.5.
+    unretrievable = [Candidate(4, 0, 0, -0.1), Candidate(4, 1, 1, -0.2), Candidate(4, 0, 1, -0.3)]
+    det = detect(make_doc(), make_assignment(), ScriptedEstimator(5, unretrievable + CANDIDATES),
+                 make_bank(), exclude_video="query", frame_rule="start")
+    assert det.forgotten and (det.action_topic, det.video) == (3, "t2")
+    assert det.score == pytest.approx(7.5)
+    # Topic 3's only segments all in the excluded video: nothing is retrievable at all.
+    only_own = SegmentBank([BankSegment("query", 3, 1, 0, 5, None)],
+                           {"query": five([1, 1, 20, 2, 2])})
+    det2 = detect(make_doc(), make_assignment(), ScriptedEstimator(4, CANDIDATES), only_own,
+                  exclude_video="query", frame_rule="start")
+    assert det2.reason == "no_candidates" and det2.score is None
+
+
 def test_smooth_runs():
     # Runs 0x3, 1x1, 0x2, 2x3: the 1-clip run joins its longer neighbour (0x3) -> 0x6, 2x3.
     np.testing.assert_array_equal(smooth_runs([0, 0, 0, 1, 0, 0, 2, 2, 2], 2),

@@ -30,6 +30,9 @@ Decisions the paper leaves open (NOTES 2.7, 2.8), fixed here:
   when ``exclude_video`` is given (leave-one-out on training videos).
 * front / middle / tail windows are ``ceil(0.2 L)`` frames (at least one) at the start, centred
   on the middle frame, and at the end of a segment of L frames.
+* The top three tuples are taken among missing action-topics that have at least one training
+  segment (outside ``exclude_video``): a topic with nothing to retrieve cannot be shown as the
+  forgotten action, and letting it take a place would hide the retrievable ones.
 * The threshold: a video claims a forgotten action when its best score is >= the threshold.
 * Optional, off by default (``min_run_clips=1``, the paper): runs of fewer than
   ``min_run_clips`` clips are merged into a neighbouring run before step 2
@@ -476,10 +479,15 @@ def detect(
     if not points:
         return Detection(document.name, False, "no_segmentation_point", threshold=threshold)
     times = np.array([b.time for b in points])
+    # a topic with no training segment has nothing to retrieve (step 5): it cannot be the
+    # forgotten action, so it must not take one of the top three places
+    retrievable = {
+        k for k in range(n_topics) if k not in present and bank.candidates(k, None, exclude_video)
+    }
     ranked = [
         c
         for c in estimator.forgotten_candidates(document, assignment, times)
-        if c.action_topic not in present and 0 <= c.boundary < len(points)
+        if c.action_topic in retrievable and 0 <= c.boundary < len(points)
     ]
     ranked.sort(key=lambda c: -c.log_score)  # stable: the estimator's order breaks ties
     top, seen = [], set()
