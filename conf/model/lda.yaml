@@ -9,8 +9,8 @@ alpha: 0.1
 use_objects: true
 use_correlation: false
 use_time: false
-temporal_weight: 1.0
-temporal_weight_mode: inverse_other_clips
+temporal_weight: 3.0                # unused (use_time: false)
+temporal_weight_mode: inverse_other_clips   # clip_overlap | inverse_other_clips | constant
 time_pseudo_count: 1.0
 time_var_floor: 0.0001
 time_normalise: true

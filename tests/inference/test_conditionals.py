@@ -211,3 +211,27 @@ def test_product_space_draws_in_float32_match_softmax():
     p = torch.softmax(ta[0] + prior[0], -1).numpy()
     counts = np.bincount(z.numpy(), minlength=3)
     assert stats.chisquare(counts, p * N).pvalue > 1e-4
+
+
+def test_temporal_weights_hand_worked():
+    """Exponents per pair: 20-frame clips at step 1 share 19 of 20 frames with the next clip,
+    so under "clip_overlap" each pair counts 1/20 (a 101-clip video weighs like 5 clips)."""
+    from wbtm.features.corpus import Corpus, Document
+    from wbtm.models.params import make_batch, own_frame_share, temporal_weights
+
+    starts = np.arange(101)
+    doc = Document("v", np.zeros(101, np.int64), np.linspace(0.01, 0.99, 101),
+                   frame_ranges=np.stack([starts, starts + 20], 1))
+    assert own_frame_share(doc) == pytest.approx(1 / 20)
+    # non-overlapping clips (step = length) and documents without ranges: 1
+    wide = Document("w", np.zeros(5, np.int64), np.linspace(0.1, 0.9, 5),
+                    frame_ranges=np.stack([np.arange(5) * 20, np.arange(5) * 20 + 20], 1))
+    assert own_frame_share(wide) == 1.0
+    assert own_frame_share(Document("n", np.zeros(5, np.int64), np.linspace(0.1, 0.9, 5))) == 1.0
+    n = np.array([101, 11])
+    np.testing.assert_allclose(temporal_weights(n, 2.0, "clip_overlap", np.array([0.05, 1.0])),
+                               [0.1, 2.0])
+    np.testing.assert_allclose(temporal_weights(n, 2.0, "inverse_other_clips"), [0.02, 0.2])
+    np.testing.assert_allclose(temporal_weights(n, 2.0, "constant"), [2.0, 2.0])
+    batch = make_batch(Corpus((doc, wide), 1, 0), False, 1.0, "clip_overlap")
+    np.testing.assert_allclose(batch.temporal_weight.numpy(), [0.05, 1.0])

@@ -185,7 +185,7 @@ def test_forgotten_candidates_follow_eq3():
     t = doc.timestamps
     z = asg.action_topics
     tab = model.time_
-    w = 1.0 / len(t)  # c / ((N_d + 1) - 1)
+    w = spec.temporal_weight / len(t)  # c / ((N_d + 1) - 1)
     lt = 0.0
     for m in range(len(t)):
         after = bool(t[m] > ts[c.boundary])
@@ -237,8 +237,12 @@ def test_monitor_writes_tensorboard(tmp_path):
 def test_planted_recovery_wbtm_beats_lda():
     """Look-alike action pairs that only their time order separates, correlated priors: WBTM
     recovers the planted action-topics far better than LDA on the same corpora (mean over
-    three corpora: single runs can stop in a local mode that merges a look-alike pair)."""
-    spec = preset("wbtm", n_action_topics=4, n_object_topics=3)
+    three corpora: single runs can stop in a local mode that merges a look-alike pair).
+
+    Temporal weight c = 1 (c / (N_d - 1)): on these corpora, drawn from the model itself with
+    60 independent clips per video, c = 1 recovers best (0.67 at the default c = 3, which the
+    simulated RGB-D benchmark's training split prefers, see the README)."""
+    spec = preset("wbtm", n_action_topics=4, n_object_topics=3, temporal_weight=1.0)
     train = TrainSpec(n_sweeps=60, burn_in=30, init_lda_sweeps=3, infer_sweeps=20,
                       infer_burn_in=10, seed=0)
     acc = {"wbtm": [], "lda": []}
@@ -246,7 +250,8 @@ def test_planted_recovery_wbtm_beats_lda():
         corpus, truth = sample_corpus(spec, n_docs=40, n_clips=60, seed=seed,
                                       actions_per_video=4)
         for name in acc:
-            model = TopicModel(preset(name, n_action_topics=4, n_object_topics=3), train)
+            model = TopicModel(preset(name, n_action_topics=4, n_object_topics=3,
+                                      temporal_weight=1.0), train)
             model.fit(corpus)
             pred = [a.action_topics for a in model.infer(corpus)]
             acc[name].append(matched_accuracy(truth.z1, pred, 4, 4))
@@ -261,7 +266,7 @@ def test_planted_recovery_wbtm_best_at_k6():
     matched accuracy of the three models. Measured (seeds 0-2, 100 sweeps): LDA 0.58, CaTM
     0.56, WBTM 0.63; all three stop in local modes that merge look-alike pairs, so the margin
     is small at this K (300 sweeps: WBTM 0.66)."""
-    spec = preset("wbtm", n_action_topics=6, n_object_topics=4)
+    spec = preset("wbtm", n_action_topics=6, n_object_topics=4, temporal_weight=1.0)
     train = TrainSpec(n_sweeps=100, burn_in=50, init_lda_sweeps=3, infer_sweeps=20,
                       infer_burn_in=10, seed=0)
     acc = {"lda": [], "catm": [], "wbtm": []}
@@ -273,7 +278,8 @@ def test_planted_recovery_wbtm_best_at_k6():
             if name == "catm":
                 c = Corpus(tuple(replace(d, object_words=None) for d in corpus.documents),
                            corpus.n_human_words, 0)
-            model = TopicModel(preset(name, n_action_topics=6, n_object_topics=4), train)
+            model = TopicModel(preset(name, n_action_topics=6, n_object_topics=4,
+                                      temporal_weight=1.0), train)
             pred = [a.action_topics for a in model.fit(c).infer(c)]
             acc[name].append(matched_accuracy(truth.z1, pred, 6, 6))
     means = {k: float(np.mean(v)) for k, v in acc.items()}

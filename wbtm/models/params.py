@@ -15,7 +15,7 @@ from dataclasses import dataclass, fields, replace
 import numpy as np
 import torch
 
-from wbtm.features.corpus import MISSING_WORD, Corpus
+from wbtm.features.corpus import MISSING_WORD, Corpus, Document
 
 __all__ = ["Hyper", "Batch", "TimeTables", "SamplerState", "make_batch", "to_device",
            "temporal_weights"]
@@ -176,11 +176,30 @@ def to_device(obj, device: str | torch.device):
     return _move(obj, torch.device(device))
 
 
-def temporal_weights(n_clips: np.ndarray, weight: float, mode: str) -> np.ndarray:
-    """Exponent of the time term per video: ``weight / (N_d - 1)`` or ``weight``."""
+def own_frame_share(document: Document) -> float:
+    """The share of a clip's frames not shared with the next clip: step / length (median over
+    the document's ``frame_ranges``; 1 without ranges or with one clip, at most 1)."""
+    r = None if document.frame_ranges is None else np.asarray(document.frame_ranges)
+    if r is None or len(r) < 2:
+        return 1.0
+    length = float(np.median(r[:, 1] - r[:, 0]))
+    step = float(np.median(np.diff(r[:, 0])))
+    return 1.0 if length <= 0 else float(np.clip(step / length, 1e-6, 1.0))
+
+
+def temporal_weights(n_clips: np.ndarray, weight: float, mode: str,
+                     own_share: np.ndarray | None = None) -> np.ndarray:
+    """Exponent of the time term per video (per pair of clips).
+
+    ``"clip_overlap"``: ``weight * own_share`` (step / clip length, :func:`own_frame_share`);
+    ``"inverse_other_clips"``: ``weight / (N_d - 1)``; ``"constant"``: ``weight``.
+    """
     n = np.asarray(n_clips, dtype=np.float64)
     if mode == "constant":
         return np.full(n.shape, float(weight))
+    if mode == "clip_overlap":
+        share = np.ones(n.shape) if own_share is None else np.asarray(own_share, np.float64)
+        return float(weight) * share
     return float(weight) / np.maximum(n - 1.0, 1.0)
 
 
@@ -205,7 +224,7 @@ def make_batch(corpus: Corpus, use_objects: bool, weight: float, mode: str,
             ok = ow != MISSING_WORD
             objects[i, :c] = np.where(ok, ow, 0)
             has_obj[i, :c] = ok
-    tw = temporal_weights(n, weight, mode)
+    tw = temporal_weights(n, weight, mode, np.array([own_frame_share(d) for d in docs]))
     dev = torch.device(device)
     return Batch(human=torch.from_numpy(human).to(dev), objects=torch.from_numpy(objects).to(dev),
                  has_object=torch.from_numpy(has_obj).to(dev),

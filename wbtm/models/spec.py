@@ -14,6 +14,7 @@ __all__ = ["TopicModelSpec", "TrainSpec", "preset", "validate_spec", "validate_t
            "MODEL_NAMES"]
 
 MODEL_NAMES = ("wbtm", "catm", "lda")
+TEMPORAL_WEIGHT_MODES = ("clip_overlap", "inverse_other_clips", "constant")
 
 
 @dataclass(frozen=True)
@@ -51,14 +52,17 @@ class TopicModelSpec:
         Object side (z2, phi12); logistic-normal prior v_d ~ N(mu, Sigma) through stick-breaking
         (else pi_d ~ Dir(alpha)); pairwise relative-time term Omega.
     temporal_weight : float
-        Exponent c on the time term (NOTES 2.2). With ``temporal_weight_mode =
-        "inverse_other_clips"`` the exponent for a video of N_d clips is c / (N_d - 1): the time
-        term then weighs like the *mean* log Omega over the other clips, i.e. about as much as
-        one word, instead of N_d - 1 near-duplicate observations. Default c = 1: a principled
-        scale, not tuned on real data (no evaluation existed when it was chosen).
+        Exponent c on the time term (NOTES 2.2), applied per pair of clips as set by
+        ``temporal_weight_mode``.
     temporal_weight_mode : str
-        ``"inverse_other_clips"`` (c / (N_d - 1)) or ``"constant"`` (c for every video; c = 1
-        is the paper's untempered model).
+        ``"clip_overlap"``: c times the share of a clip's frames it does not share with the next
+        clip (step / clip length, from the documents' frame ranges; 1/20 for 20-frame clips at
+        step 1, 1 for documents without ranges). With c = 1 a video's N_d - 1 heavily
+        overlapping clips weigh as much as the (N_d - 1) / 20 non-overlapping clips that hold the
+        same frames: the paper's untempered model corrected for the overlap only.
+        ``"inverse_other_clips"``: c / (N_d - 1), the *mean* log Omega over the other clips,
+        about one word's worth whatever the video's length. ``"constant"``: c for every pair
+        (c = 1 is the paper's untempered model).
     time_pseudo_count : float
         Pseudo-pairs (in units of tempered pairs: each video's pairs are weighted by its
         temporal weight) used for each (k, l) table entry: Bernoulli b_kl = (n_after + a) /
@@ -101,7 +105,7 @@ class TopicModelSpec:
     use_objects: bool = True
     use_correlation: bool = True
     use_time: bool = True
-    temporal_weight: float = 1.0
+    temporal_weight: float = 3.0
     temporal_weight_mode: str = "inverse_other_clips"
     time_pseudo_count: float = 1.0
     time_var_floor: float = 1e-4
@@ -191,8 +195,8 @@ def validate_spec(spec: TopicModelSpec) -> None:
     _check(spec.temporal_weight >= 0, f"model.temporal_weight: expected >= 0, "
                                       f"found {spec.temporal_weight}")
     _check(spec.sigma_reg >= 0, f"model.sigma_reg: expected >= 0, found {spec.sigma_reg}")
-    _check(spec.temporal_weight_mode in ("inverse_other_clips", "constant"),
-           "model.temporal_weight_mode: expected 'inverse_other_clips' or 'constant', "
+    _check(spec.temporal_weight_mode in TEMPORAL_WEIGHT_MODES,
+           f"model.temporal_weight_mode: expected one of {TEMPORAL_WEIGHT_MODES}, "
            f"found {spec.temporal_weight_mode!r}")
     _check(spec.forgotten_word_term in ("pair_mass", "none"),
            f"model.forgotten_word_term: expected 'pair_mass' or 'none', "

@@ -51,7 +51,15 @@ from wbtm.models.checkpoint import (
     save_checkpoint,
 )
 from wbtm.models.monitor import TrainingMonitor
-from wbtm.models.params import Batch, Hyper, SamplerState, TimeTables, make_batch, temporal_weights
+from wbtm.models.params import (
+    Batch,
+    Hyper,
+    SamplerState,
+    TimeTables,
+    make_batch,
+    own_frame_share,
+    temporal_weights,
+)
 from wbtm.models.spec import TopicModelSpec, TrainSpec, preset, validate_spec, validate_train_spec
 
 __all__ = ["TopicModel", "MODEL_KIND", "TRAIN_KIND"]
@@ -531,7 +539,8 @@ class TopicModel:
             z = torch.as_tensor(np.asarray(assignment.action_topics, dtype=np.int64))
             tab = TimeTables(**{g: getattr(self.time_, g).cpu() for g in _TIME_FIELDS})
             w = float(temporal_weights(np.array([t.numel() + 1]), self.spec.temporal_weight,
-                                       self.spec.temporal_weight_mode)[0])
+                                       self.spec.temporal_weight_mode,
+                                       np.array([own_frame_share(document)]))[0])
             ks = torch.arange(K)
             for s, t_s in enumerate(ts):
                 rel = (t - t_s)[:, None]                        # t_m - t_new
