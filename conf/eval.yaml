@@ -1,9 +1,10 @@
 # wbtm-eval: the paper's protocol on data.root=DIR (or, with no root, on the simulated `sim`
-# preset). Every method's model config comes from conf/model; n_action_topics=K sets all.
+# preset: `bench` by default, the benchmark the README reports; experiment=demo uses the
+# quicker `small`). Every method's model config comes from conf/model; n_action_topics=K sets all.
 defaults:
   - eval_schema
   - data: default
-  - sim: small
+  - sim: bench
   - features: default
   - model@models.hmm: hmm
   - model@models.lda: lda

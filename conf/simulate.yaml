@@ -1,4 +1,4 @@
-# wbtm-simulate: write a Watch-n-Patch-style dataset. preset=small|paper (or sim=...), out=DIR.
+# wbtm-simulate: write a Watch-n-Patch-style dataset. preset=small|bench|paper (or sim=...), out=DIR.
 defaults:
   - simulate_schema
   - sim: small

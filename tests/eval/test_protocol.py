@@ -104,6 +104,7 @@ def test_planted_topics_score_perfectly():
     assert (d["video"], d["start"], d["end"]) == ("full0", 10, 20)
     assert d["box_source"] == "query_box" and d["object_box"] == list(BOOK)
     assert d["fa_correct"] and d["fo_correct"]
+    assert d["truth_class_topics"] == 1 and by_video["test_full"]["truth_class_topics"] is None
 
 
 def test_topic_permutation_changes_nothing():
@@ -125,6 +126,9 @@ def test_one_topic_hand_worked():
     assert r.metrics == pytest.approx({"seg_acc": 2 / 9, "seg_ap": 7 / 54, "frame_acc": 1 / 3,
                                        "fa_acc": 1 / 3, "fo_acc": 0.0})
     assert math.isinf(r.threshold)  # no training video had a candidate
+    # topic 0 maps to one class, unused topics to none: the forgotten class 2 has no topic
+    np.testing.assert_array_equal(r.topic_classes != 2, True)
+    assert {d["truth_class_topics"] for d in r.detections if d["truth_forgotten_class"]} == {0}
 
 
 def test_no_objects_gives_null_fo_acc():

@@ -38,7 +38,9 @@ directory:
 ``detections.jsonl``
     one line per (method, seed, test video) at the default K: the
     :class:`~wbtm.inference.patching.Detection` fields plus ``method``, ``seed``, ``scene``,
-    ``truth_forgotten_class``, ``truth_box``, ``class_name``, ``fa_correct``, ``fo_correct``.
+    ``truth_forgotten_class``, ``truth_box``, ``truth_class_topics`` (how many action-topics the
+    training mapping gives the forgotten class: with none, Algorithm 1 has no topic to find
+    missing), ``class_name``, ``fa_correct``, ``fo_correct``.
 ``predictions/<scene>/<video>.npz``
     per test video, at the default K: ``methods`` (M,) str, ``seeds`` (S,) int64, ``topic``
     (M, S, T) int64 per-frame action-topic (-1 where no clip covers the frame), ``class``
@@ -384,6 +386,8 @@ def evaluate_run(
         record.update(
             method=method, seed=seed, scene=scene.name,
             truth_forgotten_class=truth.forgotten_class, truth_box=truth.object_box,
+            truth_class_topics=(int(np.sum(mapping == truth.forgotten_class))
+                                if truth.forgotten_class else None),
             class_name=names[cls - 1] if cls and 0 < cls <= len(names) else None,
             fa_correct=fa_ok, fo_correct=fo_ok,
         )

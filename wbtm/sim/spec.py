@@ -12,7 +12,7 @@ import yaml
 
 __all__ = ["SceneSplit", "SimSpec", "preset", "PRESETS", "validate_spec"]
 
-PRESETS = ("small", "paper")
+PRESETS = ("small", "bench", "paper")
 
 
 @dataclass(frozen=True)
