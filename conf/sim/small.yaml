@@ -4,7 +4,7 @@ seed: 0
 splits:
   - {scene: office, train_full: 10, train_forgotten: 3, test_full: 2, test_forgotten: 5}
   - {scene: kitchen, train_full: 10, train_forgotten: 3, test_full: 2, test_forgotten: 5}
-duration_scale: 0.25
+duration_scale: 0.25         # quick; forgettable actions are then shorter than a clip (see bench.yaml)
 max_actions: 4               # the scene grammars allow up to 7
 render: true
 color_size: [480, 270]
