@@ -3,8 +3,10 @@ and bad values are refused with the parameter's name."""
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
+import numpy as np
 import pytest
 import yaml
 from omegaconf import OmegaConf
@@ -48,3 +50,28 @@ def test_bad_values_name_the_parameter():
         spec_from_dict({"nosie_scale": 1.0})
     with pytest.raises(ValueError, match="preset 'huge'"):
         preset("huge")
+
+
+@pytest.mark.parametrize("name", ["bench", "paper"])
+def test_benchmark_presets_give_forgettable_actions_at_least_one_clip(name):
+    """A forgettable action shorter than one 20-frame clip can get no clip topic, so no model
+    could detect it forgotten (measured at the small preset's pace, 0.25: 7 to 14 frames)."""
+    from wbtm.features.spec import FeaturesSpec
+    from wbtm.sim.generate import generate_video, plan_dataset
+    from wbtm.sim.scene import load_scene
+
+    spec = replace(preset(name), render=False)
+    clip = FeaturesSpec().clip_length
+    seen = set()
+    for scene in ("office", "kitchen"):
+        geometry = load_scene(scene)
+        forgettable = {geometry.action(a).id for a in geometry.grammar.forgettable}
+        plans = [p for p in plan_dataset(spec) if p.scene == scene and not p.forget][:6]
+        for plan in plans:
+            labels = np.asarray(generate_video(spec, plan).video.labels)
+            cuts = np.flatnonzero(np.diff(labels)) + 1
+            for run in np.split(labels, cuts):
+                if int(run[0]) in forgettable:
+                    seen.add((scene, int(run[0])))
+                    assert len(run) >= clip, (scene, plan.name, int(run[0]), len(run))
+    assert {s for s, _ in seen} == {"office", "kitchen"}
