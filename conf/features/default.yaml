@@ -28,9 +28,13 @@ objects:
   hand_distance_px: 40.0
   body_radius_m: 0.11
   torso_radius_m: 0.2
+  hand_radius_m: 0.04
+  hand_margin_m: 0.03
+  person_margin_m: 0.08
+  depth_edge_slope: 2.0
   depth_max_m: 4.5
   superpixel: slic
-  superpixel_size_px: 60
+  superpixel_size_px: 30
   slic_compactness: 10.0
   felzenszwalb_scale: 50.0
   background: mog2
@@ -46,6 +50,6 @@ objects:
   min_inliers: 6
   match_iou: 0.2
   max_track_gap: 5
-  min_clip_coverage: 0.5
+  min_clip_coverage: 0.3
   descriptor_size: 32
   descriptor_frames: 0

@@ -6,6 +6,7 @@ import pytest
 from wbtm.features.clips import make_clips
 from wbtm.features.objects import (
     DESCRIPTOR_DIM,
+    ObjectTracker,
     ObjectTracks,
     box_descriptor,
     box_iou,
@@ -14,7 +15,7 @@ from wbtm.features.objects import (
 )
 from wbtm.features.spec import ObjectSpec
 
-from .features_synth import SMALL_CAMERA, interaction_scene, rect_color_box
+from .features_synth import SMALL_CAMERA, interaction_scene, rect_color_box, render_rgbd
 
 
 def test_box_iou_hand_worked():
@@ -38,8 +39,13 @@ def test_tracked_box_overlaps_the_held_object(interaction):
 
     Measured on this scene (seeds 0, 1, 2): 100% of the 21 clips lying wholly in the carrying
     phase (90-95% before candidate regions grew over their depth); every such clip has an
-    object. The test asks for 80%. On simulated office recordings (``wbtm.sim``, people
-    occluding and carrying small objects) the rate is much lower: see the package report.
+    object. The test asks for 80%. On simulated recordings (``wbtm.sim`` small preset, 20
+    office and 20 kitchen videos, people seen from behind occluding and carrying small
+    objects; ``scripts/tracking_rate.py``) the rate is much lower: 47.2% of office carrying
+    clips (35.1% before the person-fringe and hand-blob removal, finer superpixels and the
+    one-third clip coverage), 25.1% of kitchen ones (20.5% before); held frames in which some
+    track is on the object: office 47.6% (45.5%), kitchen 35.5% (34.6%). Most failures are
+    objects hidden by the body (the person faces away) and tracks broken into short pieces.
     """
     tracks, gt, held = interaction
     clips = make_clips(60, 20, 1)
@@ -63,6 +69,25 @@ def test_distractors_far_from_the_hands_are_never_tracked(interaction):
         b = tracks.track_boxes(i)
         assert box_iou(b, static[None]).max() == 0.0
     assert (tracks.hand_distance < ObjectSpec().hand_distance_m + 0.2).all()
+
+
+def test_a_hand_sized_blob_at_the_hand_is_not_an_object():
+    """A 12 cm patch moving with the hand lies within the hand joints' error of the hand
+    bones: it is the hand itself (Kinect hand joints are centimetres off), not a candidate;
+    without the margin it would be one in most frames."""
+    _, joints, _, _ = interaction_scene(30, seed=0)
+    rng = np.random.default_rng(0)
+    counts = {}
+    for margin in (0.0, ObjectSpec().hand_margin_m):
+        tracker = ObjectTracker(SMALL_CAMERA, ObjectSpec(hand_margin_m=margin))
+        n = 0
+        for i in range(30):
+            h = joints[i, 11]
+            rgb, depth = render_rgbd(SMALL_CAMERA, [(1, h[0], h[1], h[2] + 0.01, 0.06, 0.06)],
+                                     rng=rng)
+            n += len(tracker.update(rgb, depth, joints[i]))
+        counts[margin] = n
+    assert counts[0.0] >= 10 and counts[ObjectSpec().hand_margin_m] == 0
 
 
 def test_no_object_without_foreground():
@@ -130,5 +155,5 @@ def test_descriptor_is_finite_and_discriminative():
 def test_clips_after_a_track_ends_do_not_index_past_it():
     tr = _tracks([(0, 8), (2, 6)], [0.1, 0.2], t=40)
     clips = make_clips(40, 10, 1)
-    _, has, _ = clip_object_features(tr, clips)
+    _, has, _ = clip_object_features(tr, clips, ObjectSpec(min_clip_coverage=0.5))
     assert has[:4].all() and not has[4:].any()

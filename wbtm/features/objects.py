@@ -9,11 +9,15 @@ tracks instead of redoing 20 frames of work per clip):
 2. Moving foreground: OpenCV MOG2 (or KNN) background subtractors on the registered colour and
    on the depth, OR-ed, drop the steady background.
 3. Candidates, only around the hands (a window of ``hand_reach_m`` around each hand joint's
-   projection): superpixels (scikit-image SLIC or Felzenszwalb) on Lab colour + depth; pixels
-   near the person's own bones (3-D point-to-segment distance) are removed; a superpixel is kept
-   when it is mostly moving foreground and lies within ``hand_distance_m`` of a hand in 3-D and
-   ``hand_distance_px`` in pixels; kept superpixels are merged into connected regions whose
-   boxes are the frame's candidates.
+   projection): superpixels (scikit-image SLIC or Felzenszwalb) on Lab colour + depth; the
+   person's own pixels are removed: those near its bones (3-D point-to-segment distance), plus
+   the fringe a little beyond the bone radii that is depth-continuous with them (skeleton
+   errors of a few centimetres leave strips of arm, torso and legs outside the bone radii, and
+   they move with the person); a superpixel is kept when it is mostly moving foreground and
+   lies within ``hand_distance_m`` of a hand in 3-D and ``hand_distance_px`` in pixels; kept
+   superpixels are merged into connected regions, grown over connected pixels at their depth,
+   whose boxes are the frame's candidates. A region lying wholly within the hand joints' error
+   (``hand_radius_m + hand_margin_m``) of the hand bones is the hand itself and is dropped.
 4. Tracking: every track's box is carried to the next frame by ORB keypoint matching inside the
    box and RANSAC (``cv2.estimateAffinePartial2D``), then snapped to the best-overlapping new
    candidate; unmatched candidates start tracks; a track with no candidate support for
@@ -60,7 +64,6 @@ _BODY_BONES = np.array([b for b in BONES if b not in _HAND_BONES], dtype=np.int6
 _TORSO_BONES = {(0, 1), (1, 20), (20, 2), (0, 12), (0, 16), (20, 4), (20, 8), (2, 3)}
 _IS_TORSO = np.array([tuple(b) in _TORSO_BONES for b in _BODY_BONES.tolist()])
 _HAND_BONE_ARR = np.array(sorted(_HAND_BONES), dtype=np.int64)
-_HAND_RADIUS_M = 0.04
 
 _HOG_BINS, _HOG_CELLS = 9, 2
 _HUE_BINS, _SAT_BINS, _VAL_BINS = 8, 4, 4
@@ -367,6 +370,46 @@ class ObjectTracker:
                                             x0, y0, x1, y1))
         return out
 
+    def _person(self, p: np.ndarray, z: np.ndarray, valid: np.ndarray, joints: np.ndarray
+                ) -> tuple[np.ndarray, np.ndarray]:
+        """Person mask and distance to the hand bones of the ROI points.
+
+        ``p`` (n, 3) camera-space points of the ROI, ``z`` / ``valid`` its (rh, rw) depth.
+        Returns (n,) bool person and (n,) float metres to the nearest hand bone. A depth edge
+        is a 3 x 3 depth range steeper than ``depth_edge_slope`` (depth over lateral distance).
+
+        The person is every point within its bone radius of a body bone or ``hand_radius_m``
+        of a hand bone, plus the points up to ``person_margin_m`` beyond the body-bone radii
+        that are connected to those through pixels on no depth edge: skeleton errors put the true
+        surface of a limb or the torso a few centimetres off its bones, and that fringe moves
+        with the person. Points within ``hand_radius_m + person_margin_m`` of the hand bones
+        are never added this way, so an object held in the hand is not taken for the arm it
+        touches.
+        """
+        s = self.spec
+        j = joints.astype(np.float64)
+        radius = np.where(_IS_TORSO, s.torso_radius_m, s.body_radius_m)
+        dbody = _seg_dist(p, j[_BODY_BONES[:, 0]], j[_BODY_BONES[:, 1]], radius)
+        dhand = _seg_dist(p, j[_HAND_BONE_ARR[:, 0]], j[_HAND_BONE_ARR[:, 1]])
+        core = (dbody < 0.0) | (dhand < s.hand_radius_m)
+        if s.person_margin_m <= 0:
+            return core, dhand
+        k = np.ones((3, 3), np.uint8)
+        zf = np.where(valid, z, 0.0).astype(np.float32)
+        # a depth edge: neighbours (2 pixels apart across the 3 x 3 window) differ by more
+        # than a surface inclined at ``depth_edge_slope`` (depth over lateral) would give
+        pitch = 2.0 * zf / self._cam.depth.fx
+        step = (cv2.dilate(zf, k) - cv2.erode(zf, k)) > s.depth_edge_slope * pitch
+        smooth = (valid & ~step & ~cv2.dilate((~valid).astype(np.uint8), k).astype(bool)).ravel()
+        band = (dbody < s.person_margin_m) & (dhand >= s.hand_radius_m + s.person_margin_m)
+        grow = ((core | band) & smooth).reshape(z.shape).astype(np.uint8)
+        ncomp, comp = cv2.connectedComponents(grow, connectivity=4)
+        comp = comp.ravel()
+        seeded = np.zeros(ncomp, bool)
+        seeded[comp[core & smooth]] = True
+        seeded[0] = False
+        return core | (band & seeded[comp]), dhand
+
     def _roi_candidates(self, reg, z, valid, pts, fg, joints, hands, uv, x0, y0, x1, y1):
         s = self.spec
         sl = (slice(y0, y1), slice(x0, x1))
@@ -374,10 +417,7 @@ class ObjectTracker:
         n = rh * rw
         p = pts[sl].reshape(-1, 3).astype(np.float64)
         val = valid[sl].ravel()
-        j = joints.astype(np.float64)
-        radius = np.where(_IS_TORSO, s.torso_radius_m, s.body_radius_m)
-        body = _seg_dist(p, j[_BODY_BONES[:, 0]], j[_BODY_BONES[:, 1]], radius) < 0.0
-        body |= _seg_dist(p, j[_HAND_BONE_ARR[:, 0]], j[_HAND_BONE_ARR[:, 1]]) < _HAND_RADIUS_M
+        body, dhand = self._person(p, z[sl], val.reshape(rh, rw), joints)
         d3 = np.sqrt(((p[:, None, :] - hands[None]) ** 2).sum(-1)).min(axis=1)
         uu = self._u[sl].ravel()[:, None] - uv[None, :, 0]
         vv = self._v[sl].ravel()[:, None] - uv[None, :, 1]
@@ -424,6 +464,8 @@ class ObjectTracker:
                 _, gl = cv2.connectedComponents(grow.astype(np.uint8), connectivity=8)
                 ids = np.unique(gl.ravel()[sel])
                 sel = np.isin(gl.ravel(), ids[ids > 0]) | sel
+            if np.count_nonzero(dhand[sel] > s.hand_radius_m + s.hand_margin_m) < s.min_region_px:
+                continue  # all within the hand joints' error of the hand: the hand itself
             ys, xs = np.divmod(np.nonzero(sel)[0], rw)
             out.append(Candidate(np.array([x0 + xs.min(), y0 + ys.min(), x0 + xs.max() + 1,
                                            y0 + ys.max() + 1], np.float32), int(sel.sum()),

@@ -41,22 +41,32 @@ class SkeletonSpec:
 class ObjectSpec:
     """Interactive-object-trajectory pipeline (RGB-D, per video once; clips derive from it).
 
-    Distances in metres; pixel sizes are pixels of the working grid (the depth image resized
-    to ``work_width`` columns, colour registered onto it); ``hand_distance_px`` is given for a
-    256-column grid and scaled with ``work_width``. See ``wbtm.features.objects`` for the
-    steps. Pixels within ``body_radius_m`` of a limb bone or ``torso_radius_m`` of a torso or
-    head bone are the person, not an object. ``enabled`` False gives skeleton-only corpora.
-    ``color_reduce`` decodes JPEG frames at 1/2, 1/4 or 1/8 size (never below 1.5 x
-    ``work_width`` columns): full-HD decoding alone costs more than a 30 fps budget.
-    ``background`` ``mog2`` or ``knn``; ``background_learning_rate`` -1 = OpenCV's automatic
-    rate. ``superpixel`` ``slic`` or ``felzenszwalb`` (``superpixel_size_px`` = mean
-    superpixel area). A candidate region grows over connected non-person pixels within
-    ``grow_depth_m`` of its median depth (0 = no growing). A track is carried by ORB
-    (``orb_features``) + RANSAC (``ransac_threshold_px``, ``min_inliers``) and snapped to a
+    Distances in metres; pixel sizes are pixels of the working grid (the depth image resized to
+    ``work_width`` columns, colour registered onto it); ``hand_distance_px`` is given for a
+    256-column grid and scaled with ``work_width``. See ``wbtm.features.objects`` for the steps.
+    Pixels within ``body_radius_m`` of a limb bone, ``torso_radius_m`` of a torso or head bone
+    or ``hand_radius_m`` of a hand bone are the person, not an object; so are the pixels up to
+    ``person_margin_m`` beyond the limb and torso radii that are connected to them without a
+    depth edge (0 margin: radii only), except within ``hand_radius_m + person_margin_m`` of the
+    hands, where a held object touches the arm. A candidate needs ``min_region_px`` pixels
+    farther than ``hand_radius_m + hand_margin_m`` from the hand bones (the hand joints' error),
+    else it is the hand. ``enabled`` False gives skeleton-only corpora. ``color_reduce`` decodes
+    JPEG frames at 1/2, 1/4 or 1/8 size (never below 1.5 x ``work_width`` columns): full-HD
+    decoding alone costs more than a 30 fps budget. ``background`` ``mog2`` or ``knn``;
+    ``background_learning_rate`` -1 = OpenCV's automatic rate. ``superpixel`` ``slic`` or
+    ``felzenszwalb`` (``superpixel_size_px`` = mean superpixel area). A candidate region grows
+    over connected non-person pixels within ``grow_depth_m`` of its median depth (0 = no
+    growing). A depth edge is a 3 x 3 depth range steeper than ``depth_edge_slope`` (depth
+    change over lateral distance: 2 is a surface at 63 degrees to the view; relative to the
+    pixel footprint, so the same at any range). A track is carried by
+    ORB (``orb_features``) + RANSAC (``ransac_threshold_px``, ``min_inliers``) and snapped to a
     candidate with IoU >= ``match_iou``; it ends after ``max_track_gap`` unsupported frames. A
     clip's object is the track covering >= ``min_clip_coverage`` of it that is closest to the
-    hands. ``descriptor_size``: crops are resized to this square; ``descriptor_frames`` > 0
-    concatenates that many evenly spaced frames of the clip instead of all of them.
+    hands (tracks of small objects break up often, so a third of the clip is enough);
+    ``superpixel_size_px`` 30 keeps a small object at 3 to 4 m several superpixels wide on a
+    256-column grid. ``descriptor_size``: crops are resized to this square;
+    ``descriptor_frames`` > 0 concatenates that many evenly spaced frames of the clip instead of
+    all of them.
     """
 
 
@@ -68,9 +78,13 @@ class ObjectSpec:
     hand_distance_px: float = 40.0
     body_radius_m: float = 0.11
     torso_radius_m: float = 0.2
+    hand_radius_m: float = 0.04
+    hand_margin_m: float = 0.03
+    person_margin_m: float = 0.08
+    depth_edge_slope: float = 2.0
     depth_max_m: float = 4.5
     superpixel: str = "slic"
-    superpixel_size_px: int = 60
+    superpixel_size_px: int = 30
     slic_compactness: float = 10.0
     felzenszwalb_scale: float = 50.0
     background: str = "mog2"
@@ -86,7 +100,7 @@ class ObjectSpec:
     min_inliers: int = 6
     match_iou: float = 0.2
     max_track_gap: int = 5
-    min_clip_coverage: float = 0.5
+    min_clip_coverage: float = 0.3
     descriptor_size: int = 32
     descriptor_frames: int = 0
 
