@@ -2,6 +2,7 @@
 
 import io
 import json
+import math
 
 import numpy as np
 import pytest
@@ -133,6 +134,37 @@ def test_watch_idle_end_and_no_retrigger_while_still():
     assert [a.reason for a in rep.activities] == ["idle"]
     assert rep.activities[0].end_time == pytest.approx(89 / 30 + 2.0, abs=0.05)
     assert det.calls == 1 and rep.reminders == []
+
+
+def test_watch_says_why_there_is_no_reminder():
+    """An activity that ends without a reminder writes a no_reminder line: the detection's
+    reason, class, score and threshold (an infinite threshold, "claim none", as null)."""
+    from wbtm.inference.patching import Detection
+
+    t = 300
+    moving = np.arange(t) < 90
+    bodies, tracked = _bodies(t, np.ones(t, bool), moving)
+    video = Video.from_arrays("v", "office", bodies, tracked)
+    det = RecordingDetector(None)
+    det.last_detection = Detection("q", False, "below_threshold", action_class=19, score=0.25,
+                                   threshold=math.inf)
+    out = io.StringIO()
+    watch(ReplaySource(video=video, images=False), det, WatchSpec(idle_s=2.0), out=out)
+    line = json.loads(out.getvalue().splitlines()[0])
+    assert line == {"event": "no_reminder", "reason": "below_threshold", "class_id": 19,
+                    "score": 0.25, "threshold": None, "frame_index": line["frame_index"],
+                    "time": line["time"]}
+    # a claim without a box to point at, and a detector that keeps no detection
+    det.last_detection = Detection("q", True, "detected", action_class=19, score=0.5,
+                                   threshold=0.1)
+    out = io.StringIO()
+    watch(ReplaySource(video=video, images=False), det, WatchSpec(idle_s=2.0), out=out)
+    line = json.loads(out.getvalue().splitlines()[0])
+    assert (line["reason"], line["threshold"]) == ("no_object_box", 0.1)
+    out = io.StringIO()
+    watch(ReplaySource(video=video, images=False), RecordingDetector(None),
+          WatchSpec(idle_s=2.0), out=out)
+    assert json.loads(out.getvalue().splitlines()[0])["reason"] == "unknown"
 
 
 def test_watch_ignores_short_activities_and_end_of_stream():

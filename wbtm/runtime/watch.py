@@ -130,6 +130,23 @@ def _speed(prev: Frame | None, cur: Frame) -> float:
     return float(np.median(d)) / (cur.time - prev.time)
 
 
+def _finite(x: float | None) -> float | None:
+    return None if x is None or not math.isfinite(x) else float(x)
+
+
+def _no_reminder(detection, f: Frame) -> dict:
+    """The ``no_reminder`` event of an activity that ended without one: why (Algorithm 1's
+    ``reason``, or ``no_object_box`` for a claim with nothing to point at), the best candidate's
+    class and score and the threshold (null where unknown or infinite)."""
+    event = {"event": "no_reminder", "reason": "unknown", "class_id": None, "score": None,
+             "threshold": None, "frame_index": f.index, "time": f.time}
+    if detection is not None:
+        event.update(reason="no_object_box" if detection.forgotten else detection.reason,
+                     class_id=detection.action_class, score=_finite(detection.score),
+                     threshold=_finite(detection.threshold))
+    return event
+
+
 def watch(source: Iterable[Frame], detector: Detector, spec: WatchSpec = WatchSpec(),
           pointer: Callable[[Reminder, Frame], PointingResult] | None = None,
           out: IO[str] | None = None, on_frame: Iterable[Callable[[Frame], None]] = (),
@@ -137,7 +154,9 @@ def watch(source: Iterable[Frame], detector: Detector, spec: WatchSpec = WatchSp
           ) -> WatchReport:
     """Watch ``source`` until it ends (or ``max_frames``); returns a :class:`WatchReport`.
 
-    Reminders and pointing results are written to ``out`` (default stdout) as JSON lines.
+    Reminders and pointing results are written to ``out`` (default stdout) as JSON lines; an
+    activity that ends without a reminder writes a ``no_reminder`` line saying why (from the
+    detector's ``last_detection`` when it has one).
     Pointing runs on a worker thread while frames keep flowing (one pointing at a time; the run
     waits for the last one), so ``on_frame`` callbacks, which see every frame first (e.g.
     ``SafePanTilt.update_bodies``), keep the interlock's heads fresh during pointing. An
@@ -186,6 +205,11 @@ def watch(source: Iterable[Frame], detector: Detector, spec: WatchSpec = WatchSp
         report.activities.append(ActivityEnd(start, f.time, f.index, reason))
         if f.time - start >= spec.min_activity_s:
             rem = detector.detect()
+            if rem is None:
+                why = _no_reminder(getattr(detector, "last_detection", None), f)
+                with out_lock:
+                    out.write(json.dumps(why) + "\n")
+                    out.flush()
             if rem is not None:
                 rem = Reminder(rem.class_id, rem.class_name, rem.object_name,
                                tuple(float(c) for c in rem.box), float(rem.score), f.index,
