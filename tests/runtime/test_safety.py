@@ -266,7 +266,10 @@ def test_sigterm_in_process_raises_terminated():
 
 
 _CHILD = textwrap.dedent("""
-    import sys, time
+    import signal, sys, time
+    # Ctrl-C raises KeyboardInterrupt even when the test runner was started in the background,
+    # where the shell leaves SIGINT ignored and Python would not install its handler
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     from wbtm.runtime.devices import DeviceSpec, open_pantilt
     from wbtm.runtime.safety import SafePanTilt, laser_guard
     dev = SafePanTilt(open_pantilt(DeviceSpec(serial_url=sys.argv[1])))
