@@ -19,9 +19,16 @@ from ._bundle import write_bundle
 _MAIN = ("import sys; sys.argv[0] = 'wbtm-watch'; from wbtm.cli.watch import main; main()")
 
 
+def _default_sigint() -> None:
+    # a runner started in the background inherits SIGINT ignored, and Python then installs no
+    # KeyboardInterrupt handler in the child: give the child the terminal's default
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _start(*args: str, cwd: Path) -> subprocess.Popen:
     return subprocess.Popen([sys.executable, "-c", _MAIN, *args], cwd=cwd, text=True,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            preexec_fn=_default_sigint)
 
 
 def _run(*args: str, cwd: Path, timeout: float = 120) -> subprocess.CompletedProcess:
