@@ -18,7 +18,7 @@ import torch
 from wbtm.features.corpus import MISSING_WORD, Corpus, Document
 
 __all__ = ["Hyper", "Batch", "TimeTables", "SamplerState", "make_batch", "to_device",
-           "temporal_weights"]
+           "temporal_weights", "own_frame_share"]
 
 
 @dataclass(frozen=True)

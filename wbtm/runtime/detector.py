@@ -372,6 +372,7 @@ class ModelDetector:
         object's box in the last colour frame's pixels, or None (no forgotten action claimed,
         or no box to point at unless ``remind_without_box``). :attr:`last_detection` keeps
         the full :class:`~wbtm.inference.patching.Detection`."""
+        self.last_detection = None
         if not self._bodies:
             return None
         doc = self.document()
