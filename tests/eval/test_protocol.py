@@ -94,6 +94,7 @@ def test_planted_topics_score_perfectly():
     # videos claim. No colour frames: the box is the query's book box -> FO-Acc 1.
     r = evaluate_run(PlantedTopics(), make_scene(), SPEC, "wbtm", 0)
     np.testing.assert_array_equal(r.topic_classes, [1, 2, 3])
+    assert r.train_frame_acc == 1.0
     assert r.metrics == pytest.approx(
         {"seg_acc": 1.0, "seg_ap": 1.0, "frame_acc": 1.0, "fa_acc": 1.0, "fo_acc": 1.0})
     assert r.threshold == 0.0
@@ -126,6 +127,9 @@ def test_one_topic_hand_worked():
     assert r.metrics == pytest.approx({"seg_acc": 2 / 9, "seg_ap": 7 / 54, "frame_acc": 1 / 3,
                                        "fa_acc": 1 / 3, "fo_acc": 0.0})
     assert math.isinf(r.threshold)  # no training video had a candidate
+    # training split: every frame in the one mapped class -> that class right, the other two
+    # wrong: 1/3 averaged over classes, as on the test split
+    assert r.train_frame_acc == pytest.approx(1 / 3)
     # topic 0 maps to one class, unused topics to none: the forgotten class 2 has no topic
     np.testing.assert_array_equal(r.topic_classes != 2, True)
     assert {d["truth_class_topics"] for d in r.detections if d["truth_forgotten_class"]} == {0}
@@ -192,7 +196,9 @@ def test_run_protocol_writes_the_run_directory(tmp_path):
     assert "| WBTM | 100.0 ± 0.0 (35.2)" in table and "| CaTM |" in table
     lines = (tmp_path / "detections.jsonl").read_text().splitlines()
     assert len(lines) == 3 * 2 * 3  # methods x seeds x test videos
-    assert len((tmp_path / "runs.jsonl").read_text().splitlines()) == 3 * 2 * 2  # + sweep
+    runs = [json.loads(x) for x in (tmp_path / "runs.jsonl").read_text().splitlines()]
+    assert len(runs) == 3 * 2 * 2  # + sweep
+    assert {r["train_frame_acc"] for r in runs if r["method"] == "wbtm"} == {1.0}
     npz = np.load(tmp_path / "predictions" / "office" / "test_forgot0.npz")
     assert npz["methods"].tolist() == ["hmm", "catm", "wbtm"] and npz["seeds"].tolist() == [0, 1]
     assert npz["topic"].shape == (3, 2, 20) and npz["class"].shape == (3, 2, 20)

@@ -34,7 +34,8 @@ directory:
     Table I with the paper's figures beside.
 ``runs.jsonl``
     one line per run: method, scene, seed, n_action_topics (null: the method's default),
-    metrics, threshold, mapping, seconds to fit and to evaluate.
+    metrics, ``train_frame_acc`` (Frame-Acc of the training split under its own mapping: the
+    figure to choose settings on), threshold, mapping, seconds to fit and to evaluate.
 ``detections.jsonl``
     one line per (method, seed, test video) at the default K: the
     :class:`~wbtm.inference.patching.Detection` fields plus ``method``, ``seed``, ``scene``,
@@ -175,7 +176,9 @@ class SceneData:
 class RunResult:
     """One (method, scene, seed, K) run: metrics (fractions, None where not applicable), the
     topic-to-class mapping (K,), the chosen threshold, per test video frame predictions
-    ``{video: (topic (T,), class (T,), confidence (T,))}`` and detections with outcomes."""
+    ``{video: (topic (T,), class (T,), confidence (T,))}``, detections with outcomes, and the
+    Frame-Acc of the training split under its own mapping (for choosing settings without
+    looking at the test split)."""
 
     method: str
     scene: str
@@ -187,6 +190,7 @@ class RunResult:
     predictions: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]
     detections: list[dict[str, Any]]
     pictures: dict[str, np.ndarray] = field(default_factory=dict)
+    train_frame_acc: float | None = None
 
 
 def scene_data(dataset: Any, scene: str, corpus: Corpus, cache_videos: int = 8) -> SceneData:
@@ -342,6 +346,8 @@ def evaluate_run(
 
     train_frames = _frames_of(train_docs, train_a, spec.frame_rule)
     mapping = fit_mapping([z for z, _ in train_frames], [d.labels for d in train_docs], k)
+    train_frame_acc = frame_accuracy([np.asarray(d.labels, dtype=np.int64) for d in train_docs],
+                                     [apply_mapping(z, mapping) for z, _ in train_frames]).mean
     test_frames = _frames_of(test_docs, test_a, spec.frame_rule)
     labels = [np.asarray(d.labels, dtype=np.int64) for d in test_docs]
     classes = [apply_mapping(z, mapping) for z, _ in test_frames]
@@ -401,7 +407,7 @@ def evaluate_run(
     predictions = {d.name: (z, c, f) for d, (z, f), c in zip(test_docs, test_frames, classes,
                                                              strict=True)}
     return RunResult(method, scene.name, seed, k, metrics, mapping, threshold, predictions,
-                     detections, pictures)
+                     detections, pictures, train_frame_acc)
 
 
 def _write_predictions(out: Path, scene: SceneData, runs: Sequence[RunResult],
@@ -462,8 +468,9 @@ def run_protocol(
         t2 = time.perf_counter()
         rec = {"method": method, "scene": scene.name, "seed": seed,
                "n_action_topics": n_topics, "fitted_n_action_topics": res.n_action_topics,
-               "metrics": res.metrics, "threshold": res.threshold,
-               "topic_classes": res.topic_classes, "fit_s": t1 - t0, "eval_s": t2 - t1}
+               "metrics": res.metrics, "train_frame_acc": res.train_frame_acc,
+               "threshold": res.threshold, "topic_classes": res.topic_classes,
+               "fit_s": t1 - t0, "eval_s": t2 - t1}
         if log is not None:
             shown = ", ".join(f"{k} {'-' if v is None else f'{100 * v:.1f}'}"
                               for k, v in res.metrics.items())
