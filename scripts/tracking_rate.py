@@ -75,7 +75,7 @@ def main() -> None:
     args = ap.parse_args()
     torch.set_num_threads(1)
     cv2.setNumThreads(1)
-    fields = {f.name: f.type for f in dataclasses.fields(ObjectSpec)}
+    fields = [f.name for f in dataclasses.fields(ObjectSpec)]
     overrides = {}
     for kv in args.set:
         key, sep, value = kv.partition("=")

@@ -130,10 +130,6 @@ def _speed(prev: Frame | None, cur: Frame) -> float:
     return float(np.median(d)) / (cur.time - prev.time)
 
 
-def _finite(x: float | None) -> float | None:
-    return None if x is None or not math.isfinite(x) else float(x)
-
-
 def _no_reminder(detection, f: Frame) -> dict:
     """The ``no_reminder`` event of an activity that ended without one: why (Algorithm 1's
     ``reason``, or ``no_object_box`` for a claim with nothing to point at), the best candidate's
@@ -141,9 +137,9 @@ def _no_reminder(detection, f: Frame) -> dict:
     event = {"event": "no_reminder", "reason": "unknown", "class_id": None, "score": None,
              "threshold": None, "frame_index": f.index, "time": f.time}
     if detection is not None:
-        event.update(reason="no_object_box" if detection.forgotten else detection.reason,
-                     class_id=detection.action_class, score=_finite(detection.score),
-                     threshold=_finite(detection.threshold))
+        d = detection.to_dict()  # non-finite scores and thresholds already null
+        event.update(reason="no_object_box" if d["forgotten"] else d["reason"],
+                     class_id=d["action_class"], score=d["score"], threshold=d["threshold"])
     return event
 
 
