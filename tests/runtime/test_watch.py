@@ -229,6 +229,42 @@ def test_run_watch_with_sim_runtime(recording):
         unregister_rig("runwatch")
 
 
+@pytest.mark.parametrize("on_object", [True, False])
+def test_run_watch_says_whether_the_beam_is_on_the_true_object(tmp_path, scene0, on_object):
+    """A replayed recording annotated with its forgotten object: the summary says whether the
+    beam ends on that object, not only on the box the detector gave (a wrong box on another
+    object is "on target" for the pointing loop but not on the true object)."""
+    from dataclasses import replace
+
+    from wbtm.data import Annotations, Forgotten
+    from wbtm.runtime.sim import unregister_rig
+    from wbtm.runtime.spec import RuntimeSpec
+    from wbtm.runtime.trial import run_watch
+
+    t = 90
+    present = np.arange(t) < 60
+    bodies, tracked = _bodies(t, present, present)
+    true, other = scene0.names[1], scene0.names[0]
+    ann = Annotations(forgotten=Forgotten(19, 1, true, scene0.box(true)))
+    video = Video.from_arrays("data_10-01-00", "office", bodies, tracked, annotations=ann)
+    frames = ((scene0.image, np.full((424, 512), 2000, np.uint16)) for _ in range(t))
+    path = write_video(tmp_path, video, frames, scene_folder="office1")
+    box = scene0.box(true if on_object else other)
+    base = RuntimeSpec()
+    spec = replace(base, serial_url="ptsim://truewatch", watch=replace(base.watch, hold_s=0.0))
+    out = io.StringIO()
+    try:
+        run_watch(spec, ReplaySource(path), RecordingDetector(
+            Reminder(19, "put-back-book", "object-topic-3", box, 0.9)), out=out)
+    finally:
+        unregister_rig("truewatch")
+    summary = [json.loads(x) for x in out.getvalue().splitlines()][-1]
+    assert summary["laser_on_target"], summary
+    assert summary["true_object"] == true
+    assert summary["laser_on_true_object"] is on_object
+    assert summary["sim_hit"] == (true if on_object else "object-topic-3")
+
+
 def test_trial_from_recording_with_annotations(tmp_path, scene0):
     """The robot-experiment trial on a written recording (objects annotated in the last frame)."""
     from wbtm.data import Annotations, Forgotten, ObjectTrack

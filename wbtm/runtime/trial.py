@@ -234,6 +234,18 @@ def summarise_trials(results: Sequence[TrialResult]) -> dict:
             "median_seconds": float(statistics.median(r.seconds for r in results))}
 
 
+def _forgotten_object(video) -> tuple[str, tuple[float, float, float, float]] | None:
+    """The annotated forgotten object of a replayed recording (name, last-frame colour box), or
+    None (live sources, recordings without that annotation)."""
+    f = getattr(getattr(video, "annotations", None), "forgotten", None)
+    if f is None:
+        return None
+    box = tuple(float(v) for v in f.last_frame_box)
+    if len(box) != 4 or not np.all(np.isfinite(box)) or box[2] <= box[0] or box[3] <= box[1]:
+        return None
+    return str(f.object_name), box  # type: ignore[return-value]
+
+
 def run_watch(spec: RuntimeSpec, source: FrameSource, detector: Detector,
               out: IO[str] | None = None, camera: KinectCamera | None = None,
               wait_hold: bool = True) -> WatchReport:
@@ -245,12 +257,18 @@ def run_watch(spec: RuntimeSpec, source: FrameSource, detector: Detector,
     pointing runs against the recording itself. ``camera``: the recording's Kinect calibration
     (default: ``source.video.camera`` when the source has one). With ``wait_hold`` the laser
     stays on the last target for ``spec.watch.hold_s`` before the runtime closes. A final JSON
-    line ``{"event": "summary", ...}`` is written to ``out`` (default stdout).
+    line ``{"event": "summary", ...}`` is written to ``out`` (default stdout):
+    ``laser_on_target`` (the pointing loop ended with the spot in the reminder's box and the
+    laser on) and, in the simulated rig, ``sim_hit`` (the scene object the beam ends on, "" for
+    none). When the replayed recording is annotated with its forgotten action, the rig's scene
+    also holds that object's true box, and ``true_object`` / ``laser_on_true_object`` say
+    whether the beam ends on the real object, not only on the box the detector gave.
     """
     out = out if out is not None else sys.stdout
+    video = getattr(source, "video", None)
     if camera is None:
-        video = getattr(source, "video", None)
         camera = getattr(video, "camera", None) or KinectCamera()
+    truth = _forgotten_object(video)
     runtime = open_runtime(spec)
     pointer = runtime.pointer
     if runtime.rig is not None:
@@ -258,8 +276,13 @@ def run_watch(spec: RuntimeSpec, source: FrameSource, detector: Detector,
 
         def pointer(rem: Reminder, frame: Frame, _inner=runtime.pointer):
             if frame.color is not None and frame.depth is not None:
-                rig.set_scene(scene_from_frame(frame.color, frame.depth,
-                                               {rem.object_name: rem.box}, camera,
+                # the reminder's box, then the true object (labelled last, so it wins where
+                # they overlap): the summary then says which one the beam ends on
+                boxes = {rem.object_name: rem.box}
+                if truth is not None:
+                    boxes.pop(truth[0], None)
+                    boxes[truth[0]] = truth[1]
+                rig.set_scene(scene_from_frame(frame.color, frame.depth, boxes, camera,
                                                spec.sim.scene_width))
             # The simulated rig looks at this frame frozen, so the person in it stays where the
             # frame has them: keep the interlock fed with those bodies while pointing even when
@@ -284,14 +307,18 @@ def run_watch(spec: RuntimeSpec, source: FrameSource, detector: Detector,
         on_target = bool(report.pointing) and report.pointing[-1].success \
             and runtime.device.laser_is_on
         hit = None
-        if runtime.rig is not None and on_target:
+        if runtime.rig is not None and runtime.device.laser_is_on:
             label = runtime.rig.laser_hit()[1]
             hit = runtime.rig.scene.names[label - 1] if label > 0 else ""
-        out.write(json.dumps({
+        summary = {
             "event": "summary", "frames": report.n_frames, "fps": round(report.fps, 1),
             "activities": len(report.activities), "reminders": len(report.reminders),
             "laser_on_target": on_target, "sim_hit": hit,
-            "pointing_latency_s": [round(x, 3) for x in report.pointing_latency_s]}) + "\n")
+            "pointing_latency_s": [round(x, 3) for x in report.pointing_latency_s]}
+        if runtime.rig is not None and truth is not None:
+            summary["true_object"] = truth[0]
+            summary["laser_on_true_object"] = hit == truth[0]
+        out.write(json.dumps(summary) + "\n")
         out.flush()
         if wait_hold and on_target and spec.watch.hold_s > 0:
             t_end = time.monotonic() + spec.watch.hold_s
