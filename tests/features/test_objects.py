@@ -6,6 +6,7 @@ import pytest
 from wbtm.features.clips import make_clips
 from wbtm.features.objects import (
     DESCRIPTOR_DIM,
+    Candidate,
     ObjectTracker,
     ObjectTracks,
     box_descriptor,
@@ -13,7 +14,7 @@ from wbtm.features.objects import (
     clip_object_features,
     track_objects,
 )
-from wbtm.features.spec import ObjectSpec
+from wbtm.features.spec import FeaturesSpec, ObjectSpec
 
 from .features_synth import SMALL_CAMERA, interaction_scene, rect_color_box, render_rgbd
 
@@ -46,6 +47,9 @@ def test_tracked_box_overlaps_the_held_object(interaction):
     one-third clip coverage), 25.1% of kitchen ones (20.5% before); held frames in which some
     track is on the object: office 47.6% (45.5%), kitchen 35.5% (34.6%). Most failures are
     objects hidden by the body (the person faces away) and tracks broken into short pieces.
+    Linking left-over candidates to nearby unsupported tracks and preferring tracks that reach
+    the clip's last frame: first 15 videos per scene 49.3% -> 55.1% office, 25.7% -> 32.8%
+    kitchen (bench preset, first 15: 36.3% -> 39.1% office, 21.0% -> 25.0% kitchen).
     """
     tracks, gt, held = interaction
     clips = make_clips(60, 20, 1)
@@ -119,7 +123,8 @@ def _tracks(spans, dists, t=30):
 def test_clip_takes_the_covering_track_closest_to_the_hands():
     tr = _tracks([(0, 30), (5, 20)], [0.2, 0.05])
     clips = make_clips(30, 10, 1)
-    f, has, boxes = clip_object_features(tr, clips, ObjectSpec(min_clip_coverage=0.5))
+    f, has, boxes = clip_object_features(tr, clips, ObjectSpec(min_clip_coverage=0.5,
+                                                               clip_prefer_end=False))
     f = f.reshape(len(clips), 10, DESCRIPTOR_DIM)
     assert has.all()
     # clip [s, s+10) overlaps track 1 ([5, 20)) on >= 5 frames for s in 0..15
@@ -129,7 +134,8 @@ def test_clip_takes_the_covering_track_closest_to_the_hands():
     # frames outside the chosen track repeat its nearest frame
     np.testing.assert_array_equal(f[0, :, 1], np.maximum(np.arange(10), 5))
     np.testing.assert_array_equal(boxes[0], [1, 1, 2, 2])
-    sub = clip_object_features(tr, clips, ObjectSpec(descriptor_frames=3))[0]
+    sub = clip_object_features(tr, clips, ObjectSpec(descriptor_frames=3,
+                                                     clip_prefer_end=False))[0]
     assert sub.shape == (21, 3 * DESCRIPTOR_DIM)
     none = clip_object_features(ObjectTracks.empty(30), clips)
     assert not none[1].any() and np.isnan(none[2]).all()
@@ -157,3 +163,77 @@ def test_clips_after_a_track_ends_do_not_index_past_it():
     clips = make_clips(40, 10, 1)
     _, has, _ = clip_object_features(tr, clips, ObjectSpec(min_clip_coverage=0.5))
     assert has[:4].all() and not has[4:].any()
+
+
+def test_clip_prefers_a_track_that_reaches_its_last_frame():
+    """The clip's box is read in its last frame: a nearer track that ended earlier in the clip
+    would give a stale box, so the track still there wins; with no such track the nearest
+    covering one is kept (edge-filled)."""
+    tr = _tracks([(0, 30), (5, 20)], [0.2, 0.05])
+    clips = make_clips(30, 10, 1)
+    for prefer, expect_late in ((True, 1), (False, 2)):
+        f, has, boxes = clip_object_features(tr, clips, ObjectSpec(min_clip_coverage=0.5,
+                                                                   clip_prefer_end=prefer))
+        chosen = f.reshape(len(clips), 10, DESCRIPTOR_DIM)[:, 0, 0]
+        # clips [s, s + 10) with 11 <= s <= 15 end after track 1 ([5, 20)) but overlap it >= 5
+        np.testing.assert_array_equal(chosen[:11], 2)
+        np.testing.assert_array_equal(chosen[11:16], expect_late)
+        np.testing.assert_array_equal(chosen[16:], 1)
+    # nothing reaches the end of clips [0, 10) .. [3, 13): the covering track is still taken
+    tr = _tracks([(0, 8), (2, 6)], [0.1, 0.2], t=40)
+    _, has, _ = clip_object_features(tr, make_clips(40, 10, 1), ObjectSpec(min_clip_coverage=0.5))
+    assert has[:4].all()
+
+
+class _ScriptedTracker(ObjectTracker):
+    """The tracker with its candidate regions given per frame (the association under test)."""
+
+    def __init__(self, script, spec):
+        super().__init__(SMALL_CAMERA, spec)
+        self._script = script
+
+    def _candidates(self, *args):
+        return [Candidate(np.array(b, np.float32), 100, 0.05) for b in self._script[self._t]]
+
+
+def _run_scripted(script, spec):
+    _, joints, _, _ = interaction_scene(len(script), seed=0)
+    rgb, depth = render_rgbd(SMALL_CAMERA, [], rng=np.random.default_rng(0))
+    tracker = _ScriptedTracker(script, spec)
+    for i in range(len(script)):
+        tracker.update(rgb, depth, joints[i])
+    return tracker.finish()
+
+
+def _moving_box(t, lost=(), size=10.0, step=3.0):
+    """A box moving ``step`` px per frame to the right, missing (no candidate) in ``lost``."""
+    return [[] if i in lost else [(60 + step * i, 80, 60 + step * i + size, 80 + size)]
+            for i in range(t)]
+
+
+def test_linking_joins_a_track_broken_by_missed_frames():
+    """The object is missed for 3 frames while it moves on: its candidate reappears 12 px
+    from the track's stale box (no overlap), within one box diagonal of it. Linked, it
+    continues the track (one track over all 20 frames); unlinked, a second track starts."""
+    script = _moving_box(20, lost=(8, 9, 10))
+    linked = _run_scripted(script, ObjectSpec())
+    assert linked.num_tracks == 1 and linked.lengths()[0] == 20
+    assert not linked.supported[8:11].any() and linked.supported[11:].all()
+    np.testing.assert_allclose(linked.boxes[-1], script[-1][0])
+    unlinked = _run_scripted(script, ObjectSpec(link_distance=0.0))
+    assert unlinked.num_tracks == 2
+    np.testing.assert_array_equal(unlinked.starts, [0, 11])
+
+
+def test_linking_needs_a_near_candidate_of_similar_size():
+    """Too far (4 box diagonals from the stale box) or 4 times the area: a new track."""
+    far = _moving_box(14, lost=(8, 9, 10), step=14.0)
+    assert _run_scripted(far, ObjectSpec()).num_tracks == 2
+    big = _moving_box(20, lost=(8, 9, 10))
+    big[11:] = [[(b[0], b[1], b[0] + 20, b[1] + 20)] for (b,) in big[11:]]
+    assert _run_scripted(big, ObjectSpec()).num_tracks == 2
+
+
+def test_link_distance_is_validated():
+    with pytest.raises(ValueError, match="link_distance"):
+        FeaturesSpec(objects=ObjectSpec(link_distance=-1.0))

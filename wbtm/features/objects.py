@@ -20,13 +20,17 @@ tracks instead of redoing 20 frames of work per clip):
    (``hand_radius_m + hand_margin_m``) of the hand bones is the hand itself and is dropped.
 4. Tracking: every track's box is carried to the next frame by ORB keypoint matching inside the
    box and RANSAC (``cv2.estimateAffinePartial2D``), then snapped to the best-overlapping new
-   candidate; unmatched candidates start tracks; a track with no candidate support for
-   ``max_track_gap`` frames ends (its unsupported tail is dropped).
+   candidate; a candidate left over continues an unsupported track whose box centre is within
+   ``link_distance`` box diagonals of its own (an object missed for a few frames moves on, and
+   its stale box no longer overlaps it); other unmatched candidates start tracks; a track with
+   no candidate support for ``max_track_gap`` frames ends (its unsupported tail is dropped).
 5. Per track and frame: the box (working grid and colour pixels), the 3-D distance of its centre
    to the nearest hand, and an appearance descriptor (see :func:`box_descriptor`).
 
 A clip's trajectory is the track covering at least ``min_clip_coverage`` of the clip that is
-closest to the hands on average; its per-frame descriptors (edge-filled) are concatenated.
+closest to the hands on average (with ``clip_prefer_end``, among those reaching the clip's last
+frame, where its box is read, when there are any); its per-frame descriptors (edge-filled) are
+concatenated.
 Clips with no such track have no object (``has_object`` False); the corpus marks them
 ``MISSING_WORD``.
 
@@ -64,6 +68,8 @@ _BODY_BONES = np.array([b for b in BONES if b not in _HAND_BONES], dtype=np.int6
 _TORSO_BONES = {(0, 1), (1, 20), (20, 2), (0, 12), (0, 16), (20, 4), (20, 8), (2, 3)}
 _IS_TORSO = np.array([tuple(b) in _TORSO_BONES for b in _BODY_BONES.tolist()])
 _HAND_BONE_ARR = np.array(sorted(_HAND_BONES), dtype=np.int64)
+# a linked candidate's box area lies within this factor of the track's (see ObjectTracker._link)
+_LINK_AREA_RATIO = 3.0
 
 _HOG_BINS, _HOG_CELLS = 9, 2
 _HUE_BINS, _SAT_BINS, _VAL_BINS = 8, 4, 4
@@ -511,6 +517,45 @@ class ObjectTracker:
             return None
         return nb
 
+    def _link(self, ref: np.ndarray, cands: list[Candidate], used_t: set, used_c: set) -> None:
+        """Give candidates left over by the IoU association to nearby unsupported tracks.
+
+        A track that lost its object for a few frames (occluded, blurred, turned) keeps a
+        stale or drifted box that the object's reappearing candidate overlaps little; without
+        this the candidate starts a second track of the same object, and the object's
+        trajectory breaks into short pieces. A candidate continues the unsupported track whose
+        predicted (or last) box centre lies within ``link_distance`` box diagonals of its own
+        centre (nearest first; candidates nearest the hands choose first) when the two box
+        areas differ by less than ``_LINK_AREA_RATIO``. ``ref`` (N, 4) are the tracks' boxes
+        used for the IoU association; ``used_t`` / ``used_c`` are updated in place.
+        """
+        free = [i for i in range(len(self._tracks)) if i not in used_t]
+        if not free:
+            return
+        fb = ref[free]
+        fc = (fb[:, :2] + fb[:, 2:]) / 2
+        fdiag = np.maximum(np.hypot(fb[:, 2] - fb[:, 0], fb[:, 3] - fb[:, 1]), 1.0)
+        farea = np.maximum((fb[:, 2] - fb[:, 0]) * (fb[:, 3] - fb[:, 1]), 1.0)
+        taken = np.zeros(len(free), bool)
+        order = sorted((k for k in range(len(cands)) if k not in used_c),
+                       key=lambda k: cands[k].hand_distance)
+        for k in order:
+            b = cands[k].box
+            d = np.hypot(*((b[:2] + b[2:]) / 2 - fc).T) / fdiag
+            ratio = max((b[2] - b[0]) * (b[3] - b[1]), 1.0) / farea
+            ok = ~taken & (d <= self.spec.link_distance) & (ratio < _LINK_AREA_RATIO) \
+                & (ratio > 1.0 / _LINK_AREA_RATIO)
+            if not ok.any():
+                continue
+            j = int(np.argmin(np.where(ok, d, np.inf)))
+            taken[j] = True
+            used_t.add(free[j])
+            used_c.add(k)
+            tr = self._tracks[free[j]]
+            tr.boxes.append(b)
+            tr.supported.append(True)
+            tr.gap = 0
+
     def _row(self, box, reg, z, valid, hands_ok):
         """Colour box, hand distance and descriptor of a working-grid box in this frame."""
         x0, y0 = int(np.floor(box[0])), int(np.floor(box[1]))
@@ -587,6 +632,8 @@ class ObjectTracker:
                 tr.boxes.append(cands[k].box)
                 tr.supported.append(True)
                 tr.gap = 0
+            if s.link_distance > 0:
+                self._link(ref, cands, used_t, used_c)
         alive = []
         for i, tr in enumerate(self._tracks):
             if i not in used_t:
@@ -707,6 +754,11 @@ def clip_object_features(tracks: ObjectTracks, clips: Clips,
     b = np.maximum(a, np.minimum(np.clip(hi - ts, 0, None) + off, end))
     mean_d = (cum[b] - cum[a]) / np.maximum(overlap, 1)
     score = np.where(cover >= spec.min_clip_coverage, mean_d, np.inf)
+    if spec.clip_prefer_end:
+        # the clip's box is read in its last frame: a track that ended earlier gives a stale
+        # box, so tracks that reach the last frame win when there is one
+        at_end = np.where(te >= ce[None], score, np.inf)
+        score = np.where(np.isfinite(at_end).any(axis=0)[None], at_end, score)
     best = np.argmin(score, axis=0)
     has = np.isfinite(score[best, np.arange(c)])
     if not has.any():

@@ -61,8 +61,13 @@ class ObjectSpec:
     pixel footprint, so the same at any range). A track is carried by
     ORB (``orb_features``) + RANSAC (``ransac_threshold_px``, ``min_inliers``) and snapped to a
     candidate with IoU >= ``match_iou``; it ends after ``max_track_gap`` unsupported frames. A
+    candidate left over by that association continues an unsupported track whose box centre
+    is within ``link_distance`` box diagonals of its own (similar box area; 0 = no linking),
+    so that an object lost for a few frames is not split into a second track. A
     clip's object is the track covering >= ``min_clip_coverage`` of it that is closest to the
-    hands (tracks of small objects break up often, so a third of the clip is enough);
+    hands (tracks of small objects break up often, so a third of the clip is enough); with
+    ``clip_prefer_end`` only tracks that reach the clip's last frame (where its box is read)
+    compete when there is one;
     ``superpixel_size_px`` 30 keeps a small object at 3 to 4 m several superpixels wide on a
     256-column grid. ``descriptor_size``: crops are resized to this square;
     ``descriptor_frames`` > 0 concatenates that many evenly spaced frames of the clip instead of
@@ -100,7 +105,9 @@ class ObjectSpec:
     min_inliers: int = 6
     match_iou: float = 0.2
     max_track_gap: int = 5
+    link_distance: float = 1.0
     min_clip_coverage: float = 0.3
+    clip_prefer_end: bool = True
     descriptor_size: int = 32
     descriptor_frames: int = 0
 
@@ -168,6 +175,9 @@ class FeaturesSpec:
         if self.objects.background not in ("mog2", "knn"):
             raise ValueError("features.objects.background must be 'mog2' or 'knn', "
                              f"found {self.objects.background!r}")
+        if self.objects.link_distance < 0:
+            raise ValueError("features.objects.link_distance must be >= 0 (0 = no linking), "
+                             f"found {self.objects.link_distance}")
         if self.objects.color_reduce not in (1, 2, 4, 8):
             raise ValueError("features.objects.color_reduce must be 1, 2, 4 or 8, "
                              f"found {self.objects.color_reduce}")
