@@ -146,7 +146,7 @@ def test_sweep_k_expands_to_the_documented_grid():
         cfg = _compose("eval", job)
         spec = to_spec(cfg.eval, EvalSpec, "eval")
         wbtm, catm = model_spec(cfg.models.wbtm), model_spec(cfg.models.catm)
-        assert catm.temporal_weight == 3.0  # the temporal weight is WBTM's alone
+        assert catm.temporal_weight == 1.0  # the temporal weight is WBTM's alone
         found = {f"eval.seeds=[{spec.seeds[0]}]", f"n_action_topics={cfg.n_action_topics}",
                  f"models.wbtm.temporal_weight={wbtm.temporal_weight}"}
         assert len(spec.seeds) == 1 and found == set(job) - {"experiment=sweep_k"}

@@ -105,7 +105,7 @@ class TopicModelSpec:
     use_objects: bool = True
     use_correlation: bool = True
     use_time: bool = True
-    temporal_weight: float = 3.0
+    temporal_weight: float = 1.0
     temporal_weight_mode: str = "inverse_other_clips"
     time_pseudo_count: float = 1.0
     time_var_floor: float = 1e-4
