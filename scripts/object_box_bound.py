@@ -5,9 +5,10 @@ Usage: python scripts/object_box_bound.py DATASET_ROOT [--scene office] [--cache
 For every forgotten test video of the scene (with the forgotten object's box in the last frame,
 from the recording's annotations), over all clips with an object box in the corpus (the box in
 the clip's last frame, as Algorithm 1 sees it): the best IoU of any of them with the true box,
-and the IoU of the last one. With the best below 0.4 no choice among the query's boxes gives a
-correct FO-Acc answer, whatever the detector and the superpixel search do; the last box is the
-query box Algorithm 1 starts from when the object-topic has no other clip. Features come from
+and the IoU of the last one. With the best at or below FO-Acc's threshold
+(``wbtm.eval.metrics.BOX_IOU``) no choice among the query's boxes gives a correct FO-Acc
+answer, whatever the detector and the superpixel search do; the last box is the query box
+Algorithm 1 starts from when the object-topic has no other clip. Features come from
 ``wbtm.features.pipeline.build_corpus`` with the default settings (cached in ``--cache``).
 """
 
@@ -20,13 +21,11 @@ from pathlib import Path
 import numpy as np
 
 from wbtm.data import open_dataset
-from wbtm.eval.metrics import box_iou
+from wbtm.eval.metrics import BOX_IOU, box_iou
 from wbtm.eval.protocol import scene_data
 from wbtm.features.corpus import MISSING_WORD
 from wbtm.features.pipeline import build_corpus
 from wbtm.features.spec import FeaturesSpec
-
-IOU = 0.4
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -56,8 +55,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{args.scene}: no forgotten test video with an object box")
         return 1
     b, la = np.array(best), np.array(last)
-    print(f"{args.scene}: {len(b)} forgotten test videos; some tracked box has IoU > {IOU} "
-          f"in {np.mean(b > IOU):.1%}, the last box in {np.mean(la > IOU):.1%}")
+    print(f"{args.scene}: {len(b)} forgotten test videos; some tracked box has IoU > {BOX_IOU} "
+          f"in {np.mean(b > BOX_IOU):.1%}, the last box in {np.mean(la > BOX_IOU):.1%}")
     return 0
 
 
