@@ -19,3 +19,8 @@ locate:
   search_margin: 0.5
   color_threshold: 20.0
   min_inside: 0.5
+  change: true               # first: what appeared in depth since the activity's first frames
+  background_frames: 30
+  change_depth_m: 0.06
+  change_person_m: 0.3
+  change_min_px: 12

@@ -7,6 +7,7 @@ puts every clip in topic 0. With them, every metric has a value worked out by ha
 
 import json
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -15,6 +16,7 @@ from wbtm.eval.protocol import SceneData, VideoTruth, evaluate_run, run_protocol
 from wbtm.eval.report import aggregate
 from wbtm.eval.spec import EvalSpec
 from wbtm.features.corpus import MISSING_WORD, Corpus, Document
+from wbtm.inference.locate import LocateSpec
 from wbtm.models.base import Assignment, Candidate
 
 ACTION = 10  # frames per action
@@ -157,6 +159,22 @@ def test_locates_with_superpixels_when_frames_exist():
     assert pic.ndim == 3 and pic.shape[0] == 240
 
 
+def test_what_appeared_in_depth_comes_before_superpixels():
+    """With depth frames the box is the largest region that appeared (here: on the book in one
+    test video, elsewhere in the other); ``locate.change`` false restores the paper's rule."""
+    regions = {"test_forgot0": [(BOOK, 50)], "test_forgot1": [((40.0, 40.0, 60.0, 60.0), 80)]}
+    scene = replace(make_scene(red_book_frames), appeared=lambda video, spec: regions[video])
+    r = evaluate_run(PlantedTopics(), scene, SPEC, n_pictures=0)
+    d = {x["query"]: x for x in r.detections}
+    assert d["test_forgot0"]["box_source"] == "depth_change" and d["test_forgot0"]["fo_correct"]
+    assert d["test_forgot1"]["object_box"] == [40.0, 40.0, 60.0, 60.0]
+    assert not d["test_forgot1"]["fo_correct"] and r.metrics["fo_acc"] == 0.5
+    paper = replace(SPEC, locate=LocateSpec(change=False))
+    r = evaluate_run(PlantedTopics(), scene, paper, n_pictures=0)
+    assert {x["box_source"] for x in r.detections if x["object_box"]} == {"superpixels"}
+    assert r.metrics["fo_acc"] == 1.0
+
+
 def test_missing_labels_are_reported():
     scene = make_scene()
     doc = scene.test.documents[0]
@@ -225,9 +243,12 @@ def test_scene_data_from_a_dataset_on_disk(tmp_path):
     from wbtm.data import (
         Annotations,
         Forgotten,
+        Intrinsics,
+        KinectCamera,
         Video,
         open_dataset,
         write_class_names,
+        write_dataset_meta,
         write_split,
         write_video,
     )
@@ -243,9 +264,14 @@ def test_scene_data_from_a_dataset_on_disk(tmp_path):
     forgot = Annotations(forgotten=Forgotten(2, 1, "book", (1.0, 2.0, 5.0, 6.0)))
     frames = [(np.full((8, 10, 3), i * 20, np.uint8), np.full((8, 10), 1000, np.uint16))
               for i in range(t)]
-    for name, ann in (("data_01", None), ("data_02", forgot), ("data_03", forgot)):
+    left_out = frames[:-1] + [(frames[-1][0], frames[-1][1].copy())]
+    left_out[-1][1][2:6, 3:7] = 500  # something put down half a metre nearer, in the last frame
+    lens = Intrinsics(10.0, 10.0, 4.5, 3.5, 10, 8)  # depth pixel (u, v) -> colour pixel (u, v)
+    write_dataset_meta(tmp_path, KinectCamera(depth=lens, color=lens, translation=(0, 0, 0)))
+    for name, ann, f in (("data_01", None, frames), ("data_02", forgot, frames),
+                         ("data_03", forgot, left_out)):
         video = Video.from_arrays(name, "office", bodies, tracked, labels=labels, annotations=ann)
-        write_video(tmp_path, video, frames=frames)
+        write_video(tmp_path, video, frames=f)
     write_class_names(tmp_path, "office", ["fetch-book", "put-back-book", "leave-office"])
     write_split(tmp_path, "office", ["data_01", "data_02"], ["data_03"])
     dataset = open_dataset(tmp_path)
@@ -261,3 +287,5 @@ def test_scene_data_from_a_dataset_on_disk(tmp_path):
     img = scene.frames("data_02", 3)
     assert img.shape == (8, 10, 3) and abs(int(img.mean()) - 60) <= 2  # JPEG of value 60
     assert scene.frames("data_02", 99) is None
+    assert scene.appeared("data_03", LocateSpec()) == [((3.0, 2.0, 7.0, 6.0), 16)]
+    assert scene.appeared("data_01", LocateSpec()) == []

@@ -4,7 +4,15 @@ import numpy as np
 import pytest
 
 from wbtm.eval.metrics import box_iou
-from wbtm.inference.locate import LocateSpec, locate_object, mean_lab, superpixels
+from wbtm.inference.locate import (
+    LocateSpec,
+    appeared_regions,
+    background_depth,
+    locate_forgotten,
+    locate_object,
+    mean_lab,
+    superpixels,
+)
 
 RED, BLUE = (200, 30, 30), (30, 40, 200)
 TRUTH = (60, 40, 100, 80)  # the red object, x0 y0 x1 y1
@@ -105,3 +113,84 @@ def test_helpers_and_validation():
         locate_object(np.zeros((4, 4, 3)), (0, 0, 1, 1))
     with pytest.raises(ValueError, match="method"):
         LocateSpec(method="watershed")
+
+
+# ---------------------------------------------------------------- what appeared (depth change)
+
+def flat_camera(w=64, h=48):
+    """Depth and colour the same pinhole, no depth-to-colour offset: a depth pixel (u, v)
+    projects to colour pixel (u, v), so region boxes can be read off the pixel grid."""
+    from wbtm.data.camera import Intrinsics, KinectCamera
+
+    lens = Intrinsics(50.0, 50.0, (w - 1) / 2, (h - 1) / 2, w, h)
+    return KinectCamera(depth=lens, color=lens, translation=(0.0, 0.0, 0.0))
+
+
+def wall(seed=0, h=48, w=64, mm=3000):
+    rng = np.random.default_rng(seed)
+    return (mm + rng.normal(0, 8, (h, w))).astype(np.uint16)
+
+
+def test_background_is_the_median_of_valid_depths():
+    a = np.array([[0, 1000, 0]], np.uint16)
+    b = np.array([[3000, 1010, 0]], np.uint16)
+    c = np.array([[3000, 0, 0]], np.uint16)
+    person = np.array([[900, 900, 0]], np.uint16)  # in front for one frame of four
+    assert background_depth([a, b, c]).tolist() == [[3000, 1005, 0]]
+    assert background_depth([b, c, b, person]).tolist() == [[3000, 1010, 0]]
+    with pytest.raises(ValueError, match="no depth frame"):
+        background_depth([])
+
+
+def test_an_object_that_appeared_is_boxed_in_colour_pixels():
+    cam = flat_camera()
+    bg, cur = wall(0), wall(1)
+    cur[20:30, 10:22] = 2500  # 50 cm in front of the wall
+    (region,) = appeared_regions(bg, cur, cam, None)
+    assert region == ((10.0, 20.0, 22.0, 30.0), 120)
+
+
+def test_people_borders_recessions_and_noise_never_count():
+    cam = flat_camera()
+    bg, cur = wall(0), wall(1)
+    cur[20:30, 10:22] = 2500          # the object, 120 pixels
+    cur[5:16, 40:52] = 2000           # the person, 132 pixels, joints down its middle
+    cur[30:40, 40:50] = 3500          # something left: depth grew
+    cur[40:48, 25:35] = 2000          # someone walking out at the bottom edge
+    cur[2:4, 2:4] = 2000              # 2 x 2 speckle: gone after the opening
+    cur[25, 30:40] = 0                # no reading now
+    bg[10:16, 28:36] = 0              # no reading then
+    cur[10:16, 28:36] = 1000
+    rows = np.arange(5, 16, dtype=np.float64)
+    spine = cam.depth.unproject(np.full(rows.size, 45.5), rows, np.full(rows.size, 2.0))
+    people = np.vstack([spine, np.full((1, 3), np.nan)])  # untracked joints are NaN
+    assert appeared_regions(bg, cur, cam, people) == [((10.0, 20.0, 22.0, 30.0), 120)]
+    # without joints the person counts, largest first
+    assert appeared_regions(bg, cur, cam, None) == [((40.0, 5.0, 52.0, 16.0), 132),
+                                                    ((10.0, 20.0, 22.0, 30.0), 120)]
+    assert appeared_regions(bg, cur, cam, None, LocateSpec(change_min_px=121)) == \
+        [((40.0, 5.0, 52.0, 16.0), 132)]
+    assert appeared_regions(bg, cur, cam, people, LocateSpec(change_depth_m=0.6)) == []
+    assert appeared_regions(bg, wall(2), cam, None) == []  # sensor noise only
+    with pytest.raises(ValueError, match="camera expects"):
+        appeared_regions(bg[:10], cur, cam, None)
+
+
+def test_locate_forgotten_prefers_what_appeared_and_falls_back_to_superpixels():
+    img = scene()
+    shifted = (70, 50, 110, 90)
+    region = ((61.0, 41.0, 99.0, 79.0), 500)
+    assert locate_forgotten(img, shifted, appeared=[region]) == ((61.0, 41.0, 99.0, 79.0),
+                                                                   "depth_change")
+    paper = locate_object(img, shifted, reference_patch=red_patch())
+    assert locate_forgotten(img, shifted, reference_patch=red_patch()) == (paper, "superpixels")
+    assert locate_forgotten(img, shifted, reference_patch=red_patch(), appeared=[region],
+                            spec=LocateSpec(change=False)) == (paper, "superpixels")
+    assert locate_forgotten(img, None, appeared=[]) == (None, None)
+
+
+@pytest.mark.parametrize("bad", [{"background_frames": 0}, {"change_depth_m": 0.0},
+                                 {"change_person_m": -0.1}, {"change_min_px": 0}])
+def test_change_settings_are_validated(bad):
+    with pytest.raises(ValueError, match="background_frames"):
+        LocateSpec(**bad)

@@ -133,3 +133,30 @@ def test_bad_frames_and_bundles_are_clear_errors(bundle):
         ModelDetector(hmm, corpus, {}, FSPEC)
     with pytest.raises(ValueError, match="human dictionary has 6 words, the corpus 9"):
         ModelDetector(hmm, Corpus(corpus.documents, 9, 0, "office"), dicts, FSPEC)
+
+
+def test_the_box_is_what_appeared_in_depth_since_the_activity_began(bundle):
+    """Colour and depth fed with the bodies (objects off, so no tracker): an object put down
+    halfway through the activity is the reminder's box; one there from the start is not."""
+    from wbtm.data.camera import Intrinsics, KinectCamera
+
+    lens = Intrinsics(50.0, 50.0, 31.5, 23.5, 64, 48)  # depth (u, v) -> colour (u, v)
+    cam = KinectCamera(depth=lens, color=lens, translation=(0.0, 0.0, 0.0))
+    videos, *_ = bundle
+    rng = np.random.default_rng(0)
+    claimed = 0
+    for video in videos:
+        det = _detector(bundle, threshold=-math.inf, camera=cam)
+        for i, f in enumerate(_frames(video)):
+            depth = (3000 + rng.normal(0, 8, (48, 64))).astype(np.uint16)
+            depth[30:40, 40:50] = 2000                 # there from the start
+            if i >= video.num_frames // 2:
+                depth[20:30, 10:22] = 2500             # put down halfway
+            color = rng.integers(0, 255, (48, 64, 3), dtype=np.uint8)
+            det.feed(Frame(f.index, f.time, color, depth, f.bodies, f.body_tracked))
+        rem = det.detect()
+        if det.last_detection.forgotten:
+            claimed += 1
+            assert det.last_detection.box_source == "depth_change"
+            assert rem.box == (10.0, 20.0, 22.0, 30.0)
+    assert claimed >= 1

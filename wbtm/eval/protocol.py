@@ -20,8 +20,9 @@ One run (:func:`evaluate_run`), for a fitted estimator:
    warning, when there is no such video);
 5. run Algorithm 1 on every test video (full and forgotten): FA-Acc;
 6. for methods with object-topics and test videos with a ground-truth box: locate the object in
-   the query's last colour frame (:mod:`wbtm.inference.locate`) with crops of the object from
-   the query and the retrieved segment; without colour frames the returned box is the object
+   the query's last colour frame (:func:`wbtm.inference.locate.locate_forgotten`: what appeared
+   in depth since the video's first frames, else superpixels matching crops of the object from
+   the query and the retrieved segment); without colour frames the returned box is the object
    box extracted in the query (``box_source="query_box"``). FO-Acc over forgotten test videos
    with a ground-truth box; null for methods without objects or corpora without object words.
 
@@ -93,7 +94,7 @@ from wbtm.eval.report import (
 )
 from wbtm.eval.spec import EvalSpec
 from wbtm.features.corpus import Corpus, Document
-from wbtm.inference.locate import locate_object
+from wbtm.inference.locate import LocateSpec, appeared_regions, background_depth, locate_forgotten
 from wbtm.inference.patching import (
     Detection,
     SegmentBank,
@@ -159,6 +160,9 @@ class SceneData:
         Index i is class id i + 1 (for readable detections), may be empty.
     frames : FrameReader or None
         Colour frames of train and test videos; None for skeleton-only data.
+    appeared : callable or None
+        ``(video, LocateSpec) ->`` :func:`wbtm.inference.locate.appeared_regions` of the video's
+        last frame against its first frames; None without depth frames.
     """
 
     name: str
@@ -167,6 +171,7 @@ class SceneData:
     truth: Mapping[str, VideoTruth] = field(default_factory=dict)
     class_names: tuple[str, ...] = ()
     frames: FrameReader | None = None
+    appeared: Callable[[str, LocateSpec], list] | None = None
 
     def truth_of(self, video: str) -> VideoTruth:
         return self.truth.get(video, VideoTruth())
@@ -227,9 +232,20 @@ def scene_data(dataset: Any, scene: str, corpus: Corpus, cache_videos: int = 8) 
             return None
         return v.rgb(index)
 
+    def appeared(video: str, spec: LocateSpec) -> list:
+        v = load(video)
+        if not getattr(v, "has_frames", False):
+            return []
+        background = background_depth([v.depth(i) for i in
+                                       range(min(spec.background_frames, v.num_frames))])
+        people = v.bodies[-1][v.body_tracked[-1]].reshape(-1, 3)
+        return appeared_regions(background, v.depth(v.num_frames - 1), dataset.camera, people,
+                                spec)
+
     has_frames = any(getattr(load(d.name), "has_frames", False) for d in test[:1])
     return SceneData(scene, replace(corpus, documents=train), replace(corpus, documents=test),
-                     truth, tuple(sc.class_names), frames if has_frames else None)
+                     truth, tuple(sc.class_names), frames if has_frames else None,
+                     appeared if has_frames else None)
 
 
 def _check_corpus(corpus: Corpus, scene: str, split: str) -> None:
@@ -283,10 +299,13 @@ def _locate(scene: SceneData, doc: Document, det: Detection, spec: EvalSpec) -> 
                        box_source=None if det.query_box is None else "query_box")
     ref_img = _read(scene, det.video or "", det.reference_box_frame)
     query_img = _read(scene, doc.name, det.query_box_frame)
-    box = locate_object(current, det.query_box, det.reference_box,
-                        reference_patch=_crop(ref_img, det.reference_box),
-                        query_patch=_crop(query_img, det.query_box), spec=spec.locate)
-    return replace(det, object_box=box, box_source=None if box is None else "superpixels")
+    appeared = scene.appeared(doc.name, spec.locate) if scene.appeared and spec.locate.change \
+        else []
+    box, source = locate_forgotten(current, det.query_box, det.reference_box,
+                                   reference_patch=_crop(ref_img, det.reference_box),
+                                   query_patch=_crop(query_img, det.query_box),
+                                   appeared=appeared, spec=spec.locate)
+    return replace(det, object_box=box, box_source=source)
 
 
 def _picture(scene: SceneData, doc: Document, det: Detection) -> np.ndarray | None:

@@ -1,5 +1,20 @@
 """Locate the forgotten action's object in the current colour frame (Algorithm 1, steps 8-10).
 
+Two cues, tried in this order by :func:`locate_forgotten`:
+
+1. **What appeared** (not in the paper; ``change``): a forgotten action mostly leaves an object
+   where it should not be (the book on the desk, the milk on the counter). With depth frames,
+   :func:`appeared_regions` compares the current depth frame with the scene's depth when the
+   activity began (:func:`background_depth`, the per-pixel median of its first frames) and
+   keeps the connected groups of pixels that came at least ``change_depth_m`` nearer, away
+   from every tracked person and not cut by the image border (someone walking out of view is
+   no longer tracked but still seen); the largest one's box (its 3-D points projected into the colour
+   image) is the answer. Depth, not colour, so that lighting and exposure changes do not count;
+   the median, so that a person passing in front while the background is taken only hides a
+   change (a missed object, never a phantom one). An object that changes without moving (a
+   monitor left on) shows no depth change and falls to the second cue.
+2. **The paper's rule** (:func:`locate_object`):
+
 Segment the frame into superpixels (scikit-image SLIC or Felzenszwalb: opencv-contrib's
 structured edges are not available, NOTES 7), select the superpixels nearest to the object
 extracted in the query and to the object of the retrieved training segment, merge the adjacent
@@ -42,7 +57,10 @@ from scipy import ndimage
 from skimage.color import rgb2lab
 from skimage.segmentation import felzenszwalb, slic
 
-__all__ = ["LocateSpec", "superpixels", "mean_lab", "locate_object"]
+from wbtm.data.camera import KinectCamera
+
+__all__ = ["LocateSpec", "superpixels", "mean_lab", "locate_object", "background_depth",
+           "appeared_regions", "locate_forgotten"]
 
 Box = tuple[float, float, float, float]
 SUPERPIXEL_METHODS = ("slic", "felzenszwalb", "none")
@@ -73,6 +91,16 @@ class LocateSpec:
         Largest Lab distance between a superpixel's mean colour and a target colour.
     min_inside : float
         Without crops: least fraction of a superpixel's area inside the box.
+    change : bool
+        Try the "what appeared" cue first when depth frames exist.
+    background_frames : int
+        The first this many depth frames of the activity make its background.
+    change_depth_m : float
+        Least depth decrease (metres) of a pixel that counts as something having appeared.
+    change_person_m : float
+        Pixels within this distance (metres) of a tracked joint are the person, not an object.
+    change_min_px : int
+        Smallest appeared region, in depth pixels (after a 3 x 3 opening).
     """
 
     method: str = "slic"
@@ -83,6 +111,11 @@ class LocateSpec:
     search_margin: float = 0.5
     color_threshold: float = 20.0
     min_inside: float = 0.5
+    change: bool = True
+    background_frames: int = 30
+    change_depth_m: float = 0.06
+    change_person_m: float = 0.3
+    change_min_px: int = 12
 
     def __post_init__(self) -> None:
         if self.method not in SUPERPIXEL_METHODS:
@@ -93,6 +126,14 @@ class LocateSpec:
             raise ValueError(
                 "locate: expected n_segments >= 2, max_side >= 0 and search_margin >= 0, found "
                 f"{self.n_segments}, {self.max_side}, {self.search_margin}"
+            )
+        if (self.background_frames < 1 or self.change_depth_m <= 0 or self.change_person_m < 0
+                or self.change_min_px < 1):
+            raise ValueError(
+                "locate: expected background_frames >= 1, change_depth_m > 0, "
+                "change_person_m >= 0 and change_min_px >= 1, found "
+                f"{self.background_frames}, {self.change_depth_m}, {self.change_person_m}, "
+                f"{self.change_min_px}"
             )
 
 
@@ -227,3 +268,87 @@ def locate_object(
            (rows.max() + 1) / scale)
     return (float(min(out[0], w)), float(min(out[1], h)), float(min(out[2], w)),
             float(min(out[3], h)))
+
+
+def background_depth(frames: Sequence[np.ndarray]) -> np.ndarray:
+    """(H, W) uint16 per-pixel median of the valid (non-zero) depths of ``frames`` (0 where a
+    pixel is never valid)."""
+    if not len(frames):
+        raise ValueError("background_depth: no depth frame")
+    stack = np.stack([np.asarray(f) for f in frames]).astype(np.float32)
+    if stack.ndim != 3:
+        raise ValueError(f"background_depth: expected (H, W) depth frames, found {stack.shape[1:]}")
+    stack[stack == 0] = np.nan
+    valid = np.isfinite(stack).any(axis=0)
+    med = np.zeros(stack.shape[1:], np.float32)
+    if valid.any():
+        med[valid] = np.nanmedian(stack[:, valid], axis=0)
+    return np.rint(med).astype(np.uint16)
+
+
+def appeared_regions(background_mm: np.ndarray, current_mm: np.ndarray, camera: KinectCamera,
+                     people: np.ndarray | None, spec: LocateSpec = LocateSpec()
+                     ) -> list[tuple[Box, int]]:
+    """What appeared since the background was taken: ``(colour box, depth pixels)`` per region,
+    largest first (see the module docstring). A region's box bounds its pixels' 3-D points
+    projected into the colour image, ``x1``/``y1`` exclusive.
+
+    Parameters
+    ----------
+    background_mm, current_mm : (H, W) uint16
+        Depth in millimetres (0: no reading) at the camera's depth resolution.
+    camera : KinectCamera
+        Calibration of these frames (the box is in its colour image's pixels).
+    people : (N, 3) or None
+        Camera-space joints (metres) of everyone tracked in the current frame; NaN rows skipped.
+    """
+    bg, cur = np.asarray(background_mm), np.asarray(current_mm)
+    shape = (camera.depth.height, camera.depth.width)
+    if bg.shape != shape or cur.shape != shape:
+        raise ValueError(f"appeared_regions: depth frames {bg.shape} and {cur.shape}, the camera "
+                         f"expects {shape}")
+    bgf, curf = bg.astype(np.float64), cur.astype(np.float64)
+    mask = (bg > 0) & (cur > 0) & (curf < bgf - 1000.0 * spec.change_depth_m)
+    pts = camera.point_cloud(cur)
+    if people is not None and mask.any():
+        j = np.asarray(people, dtype=np.float64).reshape(-1, 3)
+        j = j[np.isfinite(j).all(axis=1)]
+        if len(j):
+            rows, cols = np.nonzero(mask)
+            d = np.linalg.norm(pts[rows, cols][:, None, :] - j[None], axis=2).min(axis=1)
+            mask[rows[d < spec.change_person_m], cols[d < spec.change_person_m]] = False
+    mask = ndimage.binary_opening(mask, structure=np.ones((3, 3), dtype=bool))
+    labels, count = ndimage.label(mask, structure=np.ones((3, 3), dtype=bool))
+    sizes = np.bincount(labels.ravel(), minlength=count + 1)
+    # cut by the image border: someone entering or leaving the view (no longer tracked)
+    edge = np.unique(np.concatenate([labels[0], labels[-1], labels[:, 0], labels[:, -1]]))
+    sizes[edge] = 0
+    out = []
+    cw, ch = camera.color.width, camera.color.height
+    for r in range(1, count + 1):
+        if sizes[r] < spec.change_min_px:
+            continue
+        uv = camera.to_color_pixels(pts[labels == r])
+        x0, y0 = np.clip(uv.min(axis=0), 0, [cw, ch])
+        x1, y1 = np.clip(uv.max(axis=0) + 1.0, 0, [cw, ch])  # pixel i spans [i, i + 1)
+        if x1 - x0 >= 1 and y1 - y0 >= 1:
+            out.append(((float(x0), float(y0), float(x1), float(y1)), int(sizes[r])))
+    return sorted(out, key=lambda region: -region[1])
+
+
+def locate_forgotten(
+    image: np.ndarray,
+    query_box: Sequence[float] | None,
+    reference_box: Sequence[float] | None = None,
+    reference_patch: np.ndarray | None = None,
+    query_patch: np.ndarray | None = None,
+    appeared: Sequence[tuple[Box, int]] = (),
+    spec: LocateSpec = LocateSpec(),
+) -> tuple[Box | None, str | None]:
+    """The object's box and how it was found: the largest of ``appeared``
+    (:func:`appeared_regions`) when ``spec.change``, ``"depth_change"``; else
+    :func:`locate_object`, ``"superpixels"``; ``(None, None)`` with nothing to start from."""
+    if spec.change and len(appeared):
+        return tuple(float(v) for v in appeared[0][0]), "depth_change"  # type: ignore[return-value]
+    box = locate_object(image, query_box, reference_box, reference_patch, query_patch, spec)
+    return box, None if box is None else "superpixels"

@@ -365,8 +365,9 @@ class Detection:
     ``"below_threshold"``. The candidate fields (topics, class, retrieved segment, point, score,
     boxes) describe the best candidate whenever there was one, claimed or not, so that a
     threshold can be chosen afterwards (:func:`apply_threshold`). ``object_box`` is filled by the
-    caller from :func:`wbtm.inference.locate.locate_object` (``box_source`` says how:
-    ``"superpixels"``, or ``"query_box"`` when no colour frame was available).
+    caller from :func:`wbtm.inference.locate.locate_forgotten` (``box_source`` says how:
+    ``"depth_change"``, ``"superpixels"``, or ``"query_box"`` when no colour frame was
+    available).
     """
 
     query: str

@@ -14,13 +14,15 @@ What happens when (Algorithm 1 of the paper, online):
     interactive-object tracker (:class:`wbtm.features.objects.ObjectTracker`, the heavy
     per-frame part of the features: registration, background subtraction, superpixels around
     the hands, ORB tracking) runs on the frame; the frame is kept JPEG-encoded at reduced size
-    (for the query's object crop) and the last colour/depth frame in full.
+    (for the query's object crop), the activity's first ``locate.background_frames`` depth
+    frames (its background) and the last colour/depth frame in full.
 ``detect()`` (at the end of the activity)
     the skeleton features are normalised over the whole activity (they need the activity's mean
     spine direction and median body size, as in training, so they cannot be finished earlier),
     clips are cut, words are the dictionaries' nearest centres, then ``estimator.infer``,
     :func:`wbtm.inference.patching.detect` with the training :class:`SegmentBank` and the
-    threshold, and :func:`wbtm.inference.locate.locate_object` on the last colour frame.
+    threshold, and :func:`wbtm.inference.locate.locate_forgotten` on the last colour and depth
+    frames.
 
 The threshold and the topic-to-class mapping are chosen as ``wbtm.eval.protocol`` chooses them
 (Algorithm 1 on the training split's forgotten videos, never retrieving from the query's own
@@ -64,7 +66,7 @@ from wbtm.features.dictionary import Dictionary
 from wbtm.features.objects import ObjectTracker
 from wbtm.features.pipeline import VideoFeatures, document_from_features
 from wbtm.features.spec import FeaturesSpec
-from wbtm.inference.locate import locate_object
+from wbtm.inference.locate import appeared_regions, background_depth, locate_forgotten
 from wbtm.inference.patching import Detection, SegmentBank, detect
 from wbtm.models.base import Assignment, Estimator
 from wbtm.runtime.sources import Frame
@@ -268,6 +270,8 @@ class ModelDetector:
         self._jpegs: list[bytes | None] = []
         self._store_scale = 1.0
         self._last_color: np.ndarray | None = None
+        self._last_depth: np.ndarray | None = None
+        self._background: list[np.ndarray] = []
 
     @property
     def n_frames(self) -> int:
@@ -287,6 +291,10 @@ class ModelDetector:
         color, depth = frame.color, frame.depth
         if color is not None:
             self._last_color = color
+        if depth is not None:
+            self._last_depth = depth
+            if len(self._background) < self.spec.locate.background_frames:
+                self._background.append(np.array(depth, dtype=np.uint16))
         self._store(color)
         if not self._track_ok:
             return
@@ -411,6 +419,12 @@ class ModelDetector:
                 det.reference_box_frame is not None:
             ref = _crop(self.frames(det.video, int(det.reference_box_frame)), det.reference_box)
         query = _crop(self._stored(det.query_box_frame), det.query_box, self._store_scale)
-        box = locate_object(current, det.query_box, det.reference_box, reference_patch=ref,
-                            query_patch=query, spec=self.spec.locate)
-        return replace(det, object_box=box, box_source=None if box is None else "superpixels")
+        appeared = []
+        if self.spec.locate.change and self._background and self._last_depth is not None:
+            people = self._bodies[-1][self._tracked[-1]].reshape(-1, 3)
+            appeared = appeared_regions(background_depth(self._background), self._last_depth,
+                                        self.camera, people, self.spec.locate)
+        box, source = locate_forgotten(current, det.query_box, det.reference_box,
+                                       reference_patch=ref, query_patch=query,
+                                       appeared=appeared, spec=self.spec.locate)
+        return replace(det, object_box=box, box_source=source)
