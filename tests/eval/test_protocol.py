@@ -289,3 +289,25 @@ def test_scene_data_from_a_dataset_on_disk(tmp_path):
     assert scene.frames("data_02", 99) is None
     assert scene.appeared("data_03", LocateSpec()) == [((3.0, 2.0, 7.0, 6.0), 16)]
     assert scene.appeared("data_01", LocateSpec()) == []
+
+
+def test_depth_frames_that_do_not_fit_the_calibration_name_the_recording(tmp_path):
+    from wbtm.data import Video, open_dataset, write_class_names, write_split, write_video
+    from wbtm.eval.protocol import scene_data
+
+    t = 4
+    bodies = np.zeros((t, 6, 25, 3), np.float32)
+    bodies[:, 0] = 0.1
+    tracked = np.zeros((t, 6), bool)
+    tracked[:, 0] = True
+    frames = [(np.zeros((8, 10, 3), np.uint8), np.full((8, 10), 1000, np.uint16))] * t
+    for name in ("data_01", "data_02"):  # no wbtm_dataset.json: the published 512 x 424 camera
+        write_video(tmp_path, Video.from_arrays(name, "office", bodies, tracked,
+                                                labels=np.ones(t, np.int16)), frames=frames)
+    write_class_names(tmp_path, "office", ["a"])
+    write_split(tmp_path, "office", ["data_01"], ["data_02"])
+    docs = tuple(Document(n, np.zeros(2, np.int64), np.array([0.25, 0.75]))
+                 for n in ("data_01", "data_02"))
+    scene = scene_data(open_dataset(tmp_path), "office", Corpus(docs, 1))
+    with pytest.raises(ValueError, match=r"data_02: appeared_regions: .*camera expects"):
+        scene.appeared("data_02", LocateSpec())

@@ -239,8 +239,11 @@ def scene_data(dataset: Any, scene: str, corpus: Corpus, cache_videos: int = 8) 
         background = background_depth([v.depth(i) for i in
                                        range(min(spec.background_frames, v.num_frames))])
         people = v.bodies[-1][v.body_tracked[-1]].reshape(-1, 3)
-        return appeared_regions(background, v.depth(v.num_frames - 1), dataset.camera, people,
-                                spec)
+        try:
+            return appeared_regions(background, v.depth(v.num_frames - 1), dataset.camera,
+                                    people, spec)
+        except ValueError as e:  # depth frames of another size than the dataset's calibration
+            raise ValueError(f"{v.path}: {e}") from None
 
     has_frames = any(getattr(load(d.name), "has_frames", False) for d in test[:1])
     return SceneData(scene, replace(corpus, documents=train), replace(corpus, documents=test),

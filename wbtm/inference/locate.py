@@ -8,8 +8,8 @@ Two cues, tried in this order by :func:`locate_forgotten`:
    activity began (:func:`background_depth`, the per-pixel median of its first frames) and
    keeps the connected groups of pixels that came at least ``change_depth_m`` nearer, away
    from every tracked person and not cut by the image border (someone walking out of view is
-   no longer tracked but still seen); the largest one's box (its 3-D points projected into the colour
-   image) is the answer. Depth, not colour, so that lighting and exposure changes do not count;
+   no longer tracked but still seen); the largest one's box (its 3-D points projected into the
+   colour image) is the answer. Depth, not colour, so that lighting and exposure do not count;
    the median, so that a person passing in front while the background is taken only hides a
    change (a missed object, never a phantom one). An object that changes without moving (a
    monitor left on) shows no depth change and falls to the second cue.
