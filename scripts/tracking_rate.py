@@ -11,6 +11,12 @@ fraction with an object; the fraction whose box (the clip's last frame, as in th
 IoU > 0.4 with the held object's true box; and, for diagnosis, the frame-level rate: held frames
 in which *some* track's box has IoU > 0.4 (a clip rate far below it means the wrong track was
 chosen; a low frame rate means the object was never found or boxed wrongly).
+
+The simulator's true box is the whole object's even where the person's hand or body hides it.
+Where the dataset records how much of each object the camera sees (``ObjectTrack.visible``,
+written by the simulator since it draws it), the same rates are also given over the clips and
+frames in which the held object is at least half visible (``seen``): what a tracker of what
+the camera shows can be asked to find.
 """
 
 from __future__ import annotations
@@ -31,14 +37,22 @@ from wbtm.features.spec import FeaturesSpec, ObjectSpec
 IOU = 0.4
 
 
-def held_boxes(video) -> tuple[np.ndarray, np.ndarray]:
-    """(T, K, 4) true colour boxes of the objects a hand holds (NaN where not held), (T,) any."""
+SEEN = 0.5
+COLUMNS = ("clips", "object", "IoU>0.4", "frames", "frame rate", "seen clips", "IoU>0.4",
+           "seen frames", "frame rate")
+
+
+def held_boxes(video) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(T, K, 4) true colour boxes of the objects a hand holds (NaN where not held), (T,) any
+    held, (T, K) bool held and at least half visible (False where visibility is not recorded)."""
     objs = video.annotations.objects if video.annotations is not None else ()
     t = video.num_frames
     if not objs:
-        return np.full((t, 1, 4), np.nan, np.float32), np.zeros(t, bool)
+        return np.full((t, 1, 4), np.nan, np.float32), np.zeros(t, bool), np.zeros((t, 1), bool)
     boxes = np.stack([np.where(o.held[:, None], o.color_boxes, np.nan) for o in objs], axis=1)
-    return boxes, np.isfinite(boxes).all(axis=2).any(axis=1)
+    seen = np.stack([o.held & (o.visible >= SEEN) if o.visible is not None
+                     else np.zeros(t, bool) for o in objs], axis=1)
+    return boxes, np.isfinite(boxes).all(axis=2).any(axis=1), seen & np.isfinite(boxes).all(2)
 
 
 def best_iou(pred: np.ndarray, truth: np.ndarray) -> np.ndarray:
@@ -47,21 +61,30 @@ def best_iou(pred: np.ndarray, truth: np.ndarray) -> np.ndarray:
 
 
 def video_counts(video, spec: FeaturesSpec) -> np.ndarray:
-    """[carrying clips, with object, IoU > 0.4, held frames, frames with a good track box]."""
+    """[carrying clips, with object, IoU > 0.4, held frames, frames with a good track box,
+    the same three counts for clips and frames whose held object is at least half visible]."""
     vf = extract_video(video, spec)
-    truth, held = held_boxes(video)
+    truth, held, seen = held_boxes(video)
     first, last = vf.clips.frame_ranges[:, 0], vf.clips.frame_ranges[:, 1] - 1
     same = np.isfinite(truth[first]).all(-1) & np.isfinite(truth[last]).all(-1)
     carrying = same.any(axis=1)
     _, has, boxes = vf.object_features(spec)
-    clip_iou = best_iou(boxes[carrying], np.where(same[carrying, :, None], truth[last[carrying]],
-                                                  np.nan))
+    clip_ok = best_iou(boxes, np.where(same[:, :, None], truth[last], np.nan)) > IOU
+    clip_seen = (same & seen[last]).any(axis=1)
+    seen_ok = best_iou(boxes, np.where((same & seen[last])[:, :, None], truth[last], np.nan)) \
+        > IOU
     tr = vf.objects
     frame_ok = np.zeros(video.num_frames, bool)
+    frame_seen_ok = np.zeros(video.num_frames, bool)
+    seen_truth = np.where(seen[:, :, None], truth, np.nan)
     for i in range(tr.num_tracks):
-        frame_ok |= best_iou(tr.track_boxes(i), truth) > IOU
-    return np.array([carrying.sum(), has[carrying].sum(), (clip_iou > IOU).sum(), held.sum(),
-                     (frame_ok & held).sum()])
+        b = tr.track_boxes(i)
+        frame_ok |= best_iou(b, truth) > IOU
+        frame_seen_ok |= best_iou(b, seen_truth) > IOU
+    any_seen = seen.any(axis=1)
+    return np.array([carrying.sum(), (has & carrying).sum(), (clip_ok & carrying).sum(),
+                     held.sum(), (frame_ok & held).sum(), clip_seen.sum(),
+                     (seen_ok & clip_seen).sum(), any_seen.sum(), (frame_seen_ok & any_seen).sum()])
 
 
 def main() -> None:
@@ -87,16 +110,15 @@ def main() -> None:
             else type(default)(value)
     spec = FeaturesSpec(objects=dataclasses.replace(ObjectSpec(), **overrides))
     ds = open_dataset(args.root)
-    print(f"{'scene':8} {'videos':>6} {'clips':>6} {'object':>7} {'IoU>0.4':>8} {'frames':>7} "
-          f"{'frame rate':>10} {'s':>5}")
+    print(f"{'scene':8} {'videos':>6} " + " ".join(f"{c:>11}" for c in COLUMNS) + f" {'s':>5}")
+    frac = lambda a, b: f"{a / b:11.1%}" if b else f"{'-':>11}"  # noqa: E731
     for scene in args.scene or sorted(ds.scenes):
         names = sorted(ds.scenes[scene].videos)[:args.limit or None]
         t0 = time.perf_counter()
-        c = sum((video_counts(ds.load(scene, n), spec) for n in names), np.zeros(5, np.int64))
-        frac = lambda a, b: a / b if b else float("nan")  # noqa: E731
-        print(f"{scene:8} {len(names):6d} {c[0]:6d} {frac(c[1], c[0]):7.1%} "
-              f"{frac(c[2], c[0]):8.1%} {c[3]:7d} {frac(c[4], c[3]):10.1%} "
-              f"{time.perf_counter() - t0:5.0f}", flush=True)
+        c = sum((video_counts(ds.load(scene, n), spec) for n in names), np.zeros(9, np.int64))
+        print(f"{scene:8} {len(names):6d} {c[0]:11d} {frac(c[1], c[0])} {frac(c[2], c[0])} "
+              f"{c[3]:11d} {frac(c[4], c[3])} {c[5]:11d} {frac(c[6], c[5])} {c[7]:11d} "
+              f"{frac(c[8], c[7])} {time.perf_counter() - t0:5.0f}", flush=True)
 
 
 if __name__ == "__main__":

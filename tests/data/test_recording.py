@@ -48,7 +48,9 @@ def test_round_trip_skeleton_labels_frames_annotations(tmp_path):
     boxes = np.tile(np.array([1, 2, 5, 6], np.float32), (t, 1))
     ann = Annotations(actions=(ActionSpan(1, 2, 7), ActionSpan(8, 7, t)),
                       forgotten=Forgotten(2, 1, "milk", (1.0, 2.0, 5.0, 6.0)),
-                      objects=(ObjectTrack("milk", boxes, boxes / 2, np.arange(t) % 2 == 0),))
+                      objects=(ObjectTrack("milk", boxes, boxes / 2, np.arange(t) % 2 == 0,
+                                           np.linspace(0, 1, t, dtype=np.float32)),
+                               ObjectTrack("cup", boxes, boxes / 2, np.zeros(t, bool))))
     v0 = Video.from_arrays(v0.name, v0.scene, v0.bodies, v0.body_tracked, v0.body_states,
                            v0.labels, annotations=ann)
     frames = list(_frames(t))
@@ -71,6 +73,8 @@ def test_round_trip_skeleton_labels_frames_annotations(tmp_path):
     assert v1.annotations.forgotten == ann.forgotten
     assert v1.annotations.actions == ann.actions
     np.testing.assert_array_equal(v1.annotations.objects[0].held, ann.objects[0].held)
+    np.testing.assert_array_equal(v1.annotations.objects[0].visible, ann.objects[0].visible)
+    assert v1.annotations.objects[1].visible is None   # not recorded: not invented
 
 
 def test_skeleton_only_video_has_no_frames(tmp_path):

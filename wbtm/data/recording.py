@@ -187,6 +187,8 @@ def _write_annotations(video_dir: Path, ann: Annotations) -> None:
             arrays[f"color_{i}"] = np.asarray(o.color_boxes, np.float32)
             arrays[f"depth_{i}"] = np.asarray(o.depth_boxes, np.float32)
             arrays[f"held_{i}"] = np.asarray(o.held, bool)
+            if o.visible is not None:
+                arrays[f"visible_{i}"] = np.asarray(o.visible, np.float32)
         import io
 
         buf = io.BytesIO()
@@ -214,8 +216,11 @@ def _read_annotations(video_dir: Path, t: int) -> Annotations | None:
         try:
             with np.load(npz, allow_pickle=False) as z:
                 for i, n in enumerate(names):
-                    track = ObjectTrack(n, z[f"color_{i}"], z[f"depth_{i}"], z[f"held_{i}"])
-                    if track.color_boxes.shape != (t, 4) or track.held.shape != (t,):
+                    seen = z[f"visible_{i}"] if f"visible_{i}" in z.files else None
+                    track = ObjectTrack(n, z[f"color_{i}"], z[f"depth_{i}"], z[f"held_{i}"],
+                                        seen)
+                    if track.color_boxes.shape != (t, 4) or track.held.shape != (t,) \
+                            or (seen is not None and seen.shape != (t,)):
                         raise DataError(f"{npz}: boxes of {n!r} do not cover the {t} frames")
                     objects.append(track)
         except (OSError, KeyError, ValueError) as exc:

@@ -44,12 +44,16 @@ class Forgotten:
 @dataclass(frozen=True)
 class ObjectTrack:
     """Per-frame boxes of one object, ``(T, 4)`` float32 ``(x0, y0, x1, y1)`` in colour and depth
-    pixels, NaN where the object is not visible; ``held`` (T,) bool where a hand holds it."""
+    pixels, NaN where the object is not in view; ``held`` (T,) bool where a hand holds it;
+    ``visible`` (T,) float32 share of its pixels in the depth image that are not hidden (by the
+    person, furniture or another object), or None where not annotated. The boxes are the whole
+    object's, also where it is partly hidden."""
 
     name: str
     color_boxes: np.ndarray
     depth_boxes: np.ndarray
     held: np.ndarray
+    visible: np.ndarray | None = None
 
 
 @dataclass(frozen=True)

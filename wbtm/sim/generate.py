@@ -103,9 +103,11 @@ def plan_dataset(spec: SimSpec) -> list[VideoPlan]:
     return plans
 
 
-def object_boxes(scene: SceneDef, perf: Performance, pose: CameraPose, camera: KinectCamera
-                 ) -> tuple[ObjectTrack, ...]:
-    """Per-frame boxes of every object in colour and depth pixels (NaN where not visible)."""
+def object_boxes(scene: SceneDef, perf: Performance, pose: CameraPose, camera: KinectCamera,
+                 visible: dict[str, np.ndarray] | None = None) -> tuple[ObjectTrack, ...]:
+    """Per-frame boxes of every object in colour and depth pixels (NaN where not in view), with
+    ``visible`` (:meth:`~wbtm.sim.render.Renderer.object_visibility`; objects it leaves out,
+    the fixed ones, get None)."""
     tracks = []
     for o in scene.objects:
         corners = object_corners(o, perf.obj_pos[o.name])            # (T, 8, 3)
@@ -123,7 +125,8 @@ def object_boxes(scene: SceneDef, perf: Performance, pose: CameraPose, camera: K
             b[~ok] = np.nan
             boxes[kind] = b.astype(np.float32)
         tracks.append(ObjectTrack(o.name, boxes["color"], boxes["depth"],
-                                  perf.obj_held[o.name].astype(bool)))
+                                  perf.obj_held[o.name].astype(bool),
+                                  (visible or {}).get(o.name)))
     return tuple(tracks)
 
 
@@ -169,7 +172,13 @@ def generate_video(spec: SimSpec, plan: VideoPlan, scene: SceneDef | None = None
     body_tracked[:, slot] = tracked
     body_states = np.zeros((t, 6, 25), np.int8)
     body_states[:, slot] = states
-    objects = object_boxes(geom, perf, pose, camera)
+    renderer = visible = None
+    if spec.render:
+        rp = RenderParams(color_size=tuple(spec.color_size), depth_size=tuple(spec.depth_size),
+                          depth_noise=spec.depth_noise_mm, color_noise=spec.color_noise)
+        renderer = Renderer(geom, pose, camera, rp, rng)
+        visible = renderer.object_visibility(perf)
+    objects = object_boxes(geom, perf, pose, camera, visible)
     forgotten = None
     if activity.forgotten:
         act = base.action(activity.forgotten)
@@ -181,11 +190,7 @@ def generate_video(spec: SimSpec, plan: VideoPlan, scene: SceneDef | None = None
                       forgotten=forgotten, objects=objects)
     video = Video.from_arrays(plan.name, base.name, bodies, body_tracked, body_states,
                               labels=perf.labels, camera=camera, annotations=ann)
-    frames = None
-    if spec.render:
-        rp = RenderParams(color_size=tuple(spec.color_size), depth_size=tuple(spec.depth_size),
-                          depth_noise=spec.depth_noise_mm, color_noise=spec.color_noise)
-        frames = Renderer(geom, pose, camera, rp, rng).frames(perf)
+    frames = renderer.frames(perf) if renderer is not None else None
     return GeneratedVideo(video, perf, activity, pose, geom, frames)
 
 

@@ -329,7 +329,8 @@ class Renderer:
         self._dyn_for = id(perf)
 
     def _prims(self, perf: Performance, f: int, colour: bool) -> list:
-        """Drawable primitives of frame f for one image, as (z, kind, data)."""
+        """Drawable primitives of frame f for one image, as (z, kind, data, movable object's
+        name or None)."""
         if getattr(self, "_dyn_for", None) != id(perf):
             self._setup_dynamic(perf)
         pose = self.pose
@@ -353,12 +354,12 @@ class Renderer:
             zf = (zm - self._cap_r).tolist()
             thl = th.astype(int).tolist()
             for i in np.flatnonzero(ok).tolist():
-                prims.append((zf[i], 0, (pa[i], pb[i], thl[i], cols[i])))
+                prims.append((zf[i], 0, (pa[i], pb[i], thl[i], cols[i]), None))
             zh = float(jz[3, 2])
             if zh > 0.2 and np.isfinite(uv[3]).all():
                 sub = perf.subject
                 rh = max(int(round(0.11 * sub.scale * intr.fx / zh)), 1)
-                prims.append((zh - 0.1 * sub.scale, 1, (uv[3], rh, uv[2])))
+                prims.append((zh - 0.1 * sub.scale, 1, (uv[3], rh, uv[2]), None))
         for name, (verts, counts, normals, cols, label, tex) in self._faces.items():
             if not perf.obj_visible[name][f]:
                 continue
@@ -373,11 +374,11 @@ class Renderer:
             zmean = pz[..., 2].mean(1)
             for fi in np.flatnonzero(front).tolist():
                 poly = uvf[fi, :counts[fi]]
-                prims.append((float(zmean[fi]), 2, (poly, cols[fi], False)))
+                prims.append((float(zmean[fi]), 2, (poly, cols[fi], False), name))
                 if label is not None and colour and abs(normals[fi, 1]) < 0.5:
                     ctr = poly.mean(0)
                     inner = ctr + (poly - ctr) * (0.55 if tex == "label" else 0.3)
-                    prims.append((float(zmean[fi]) - 0.002, 2, (inner, label[fi], False)))
+                    prims.append((float(zmean[fi]) - 0.002, 2, (inner, label[fi], False), name))
         if colour:
             for name, quad in self._screens.items():
                 qc = self._to_color_frame(pose.to_camera(quad))
@@ -386,7 +387,8 @@ class Renderer:
                 o_on = bool(perf.screen_on[name][f])
                 o = next(x for x in self.scene.objects if x.name == name)
                 colr = np.array(o.screen["on" if o_on else "off"], float)
-                prims.append((float(qc[:, 2].mean()) - 0.005, 2, (intr.project(qc), colr, o_on)))
+                prims.append((float(qc[:, 2].mean()) - 0.005, 2, (intr.project(qc), colr, o_on),
+                              None))
         return prims
 
     def _screen_quad(self, o: SceneObject) -> tuple[np.ndarray, np.ndarray]:
@@ -413,7 +415,7 @@ class Renderer:
         lay = np.zeros((h, w, 3), np.uint8) if colour else None
         lz = np.full((h, w), np.inf, np.float32)
         x0, y0, x1, y1 = w, h, 0, 0
-        for z, kind, data in sorted(prims, key=lambda p: -p[0]):
+        for z, kind, data, _ in sorted(prims, key=lambda p: -p[0]):
             if kind == 0:
                 pa, pb, th, col = data
                 if lay is not None:
@@ -478,6 +480,32 @@ class Renderer:
         zmm = z * 1000.0 + self.dnoise[k] * (self.p.depth_noise * z)
         zmm[(z < 0.5) | (z > 8.0) | self.holes[k] | self.edge] = 0
         return rgb, np.clip(np.round(zmm), 0, 65535).astype(np.uint16)
+
+    def object_visibility(self, perf: Performance) -> dict[str, np.ndarray]:
+        """Per movable object, (T,) float32: the share of its pixels in the depth image (the
+        object drawn alone) that the full frame shows (not hidden by the person, furniture or
+        another object); 0 where it is out of view. The same drawing as :meth:`frame`, without
+        sensor noise."""
+        di = self.cam.depth
+        shape = (di.height, di.width)
+        t = perf.labels.shape[0]
+        out: dict[str, np.ndarray] = {}
+        for f in range(t):
+            prims = self._prims(perf, f, False)
+            if f == 0:
+                out = {name: np.zeros(t, np.float32) for name in self._faces}
+            names = {p[3] for p in prims if p[3] is not None}
+            if not names:
+                continue
+            _, lz, _ = self._draw(prims, shape, False)
+            z = np.minimum(self.bg_z_d, lz)
+            for name in names:
+                _, alone, _ = self._draw([p for p in prims if p[3] == name], shape, False)
+                m = np.isfinite(alone)
+                n = int(np.count_nonzero(m))
+                if n:
+                    out[name][f] = np.count_nonzero(alone[m] <= z[m]) / n
+        return out
 
     def frames(self, perf: Performance):
         for f in range(perf.labels.shape[0]):
