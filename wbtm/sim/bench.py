@@ -9,7 +9,10 @@ from __future__ import annotations
 import tempfile
 import time
 
+import numpy as np
+
 from wbtm.sim.generate import VideoPlan, generate_video
+from wbtm.sim.render import Renderer, RenderParams
 from wbtm.sim.spec import SceneSplit, SimSpec
 
 __all__ = ["benchmark"]
@@ -53,6 +56,18 @@ def benchmark(quick: bool = False) -> list[dict]:
         rows.append({"name": f"sim.render_{label}", "value": fps, "unit": "frames/s",
                      "note": f"colour {color[0]}x{color[1]}, depth {depth[0]}x{depth[1]}; "
                              f"per-video setup (room ray casting, motion) {setup:.2f} s"})
+    # the visibility ground truth: one more drawing of the depth image per frame (in the setup)
+    g = generate_video(_spec((480, 270), (256, 212)), plan)
+    renderer = Renderer(g.scene, g.pose, g.video.camera,
+                        RenderParams(color_size=(480, 270), depth_size=(256, 212)),
+                        np.random.default_rng(0))
+    n = min(40 if quick else 300, g.video.num_frames)
+    perf = g.performance.truncated(n)
+    t0 = time.perf_counter()
+    renderer.object_visibility(perf)
+    rows.append({"name": "sim.visibility_reduced", "value": n / (time.perf_counter() - t0),
+                 "unit": "frames/s", "note": "share of each movable object the depth image "
+                 "shows (ObjectTrack.visible), depth 256x212"})
     rows.append({"name": "sim.render_full_vs_reduced",
                  "value": results["full"] / results["reduced"],
                  "unit": "ratio", "note": "full-resolution frame rate / reduced frame rate"})
