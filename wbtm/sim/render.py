@@ -489,11 +489,11 @@ class Renderer:
         di = self.cam.depth
         shape = (di.height, di.width)
         t = perf.labels.shape[0]
-        out: dict[str, np.ndarray] = {}
+        if getattr(self, "_dyn_for", None) != id(perf):
+            self._setup_dynamic(perf)
+        out = {name: np.zeros(t, np.float32) for name in self._faces}
         for f in range(t):
             prims = self._prims(perf, f, False)
-            if f == 0:
-                out = {name: np.zeros(t, np.float32) for name in self._faces}
             names = {p[3] for p in prims if p[3] is not None}
             if not names:
                 continue
