@@ -40,16 +40,8 @@ def test_tracked_box_overlaps_the_held_object(interaction):
 
     Measured on this scene (seeds 0, 1, 2): 100% of the 21 clips lying wholly in the carrying
     phase (90-95% before candidate regions grew over their depth); every such clip has an
-    object. The test asks for 80%. On simulated recordings (``wbtm.sim`` small preset, 20
-    office and 20 kitchen videos, people seen from behind occluding and carrying small
-    objects; ``scripts/tracking_rate.py``) the rate is much lower: 47.2% of office carrying
-    clips (35.1% before the person-fringe and hand-blob removal, finer superpixels and the
-    one-third clip coverage), 25.1% of kitchen ones (20.5% before); held frames in which some
-    track is on the object: office 47.6% (45.5%), kitchen 35.5% (34.6%). Most failures are
-    objects hidden by the body (the person faces away) and tracks broken into short pieces.
-    Linking left-over candidates to nearby unsupported tracks and preferring tracks that reach
-    the clip's last frame: first 15 videos per scene 49.3% -> 55.1% office, 25.7% -> 32.8%
-    kitchen (bench preset, first 15: 36.3% -> 39.1% office, 21.0% -> 25.0% kitchen).
+    object. The test asks for 80%. The simulator's rendered recordings are measured in
+    ``test_truth.py`` and ``scripts/tracking_rate.py`` (rates in the README).
     """
     tracks, gt, held = interaction
     clips = make_clips(60, 20, 1)
