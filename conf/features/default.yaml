@@ -51,7 +51,7 @@ objects:
   match_iou: 0.2
   max_track_gap: 5
   link_distance: 1.0
-  min_clip_coverage: 0.3
+  min_clip_coverage: 0.15
   clip_prefer_end: true
   descriptor_size: 32
   descriptor_frames: 0

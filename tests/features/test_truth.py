@@ -78,8 +78,9 @@ def test_tracked_box_is_on_the_held_object_where_the_camera_sees_it(small_preset
     where at least half of it is visible: office 74.3% (127 of 171), kitchen 61.7% (140 of
     227); over all held frames 41.0% and 36.3%, because the hand or the body hides the object
     in the rest (in a fifth of the held frames none of it is seen). Seen carrying clips with the
-    box on the object: 54.8% and 51.1%. On the first 15 videos per scene
-    (``scripts/tracking_rate.py``): seen frames 81.1% / 64.3%, seen clips 71.0% / 54.2%.
+    box on the object: 54.8% and 60.9% (kitchen 51.1% with ``min_clip_coverage`` 0.3). On the
+    first 15 videos per scene (``scripts/tracking_rate.py``): seen frames 81.1% / 64.3%, seen
+    clips 74.7% / 59.8%.
     """
     ds = small_preset_videos
     c = sum((tracking_counts(ds.load(scene, n)) for n in sorted(ds.scenes[scene].videos)),

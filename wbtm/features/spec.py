@@ -65,7 +65,9 @@ class ObjectSpec:
     is within ``link_distance`` box diagonals of its own (similar box area; 0 = no linking),
     so that an object lost for a few frames is not split into a second track. A
     clip's object is the track covering >= ``min_clip_coverage`` of it that is closest to the
-    hands (tracks of small objects break up often, so a third of the clip is enough); with
+    hands (tracks of small objects break up often, and a track that took the object up again
+    late in the clip is the best evidence of it in the clip's last frame, where the box is
+    read: 3 of 20 frames are enough); with
     ``clip_prefer_end`` only tracks that reach the clip's last frame (where its box is read)
     compete when there is one;
     ``superpixel_size_px`` 30 keeps a small object at 3 to 4 m several superpixels wide on a
@@ -106,7 +108,7 @@ class ObjectSpec:
     match_iou: float = 0.2
     max_track_gap: int = 5
     link_distance: float = 1.0
-    min_clip_coverage: float = 0.3
+    min_clip_coverage: float = 0.15
     clip_prefer_end: bool = True
     descriptor_size: int = 32
     descriptor_frames: int = 0
