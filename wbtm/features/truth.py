@@ -71,10 +71,7 @@ class TrackingCounts:
 def _held(video: Video) -> tuple[np.ndarray, np.ndarray]:
     """(T, K, 4) true colour boxes of the held objects (NaN where not held) and (T, K) bool
     held and seen (False where visibility is not recorded)."""
-    objs = video.annotations.objects if video.annotations is not None else ()
-    t = video.num_frames
-    if not objs:
-        return np.full((t, 1, 4), np.nan, np.float32), np.zeros((t, 1), bool)
+    objs, t = video.annotations.objects, video.num_frames
     boxes = np.stack([np.where(o.held[:, None], o.color_boxes, np.nan) for o in objs], axis=1)
     seen = np.stack([o.held & (o.visible >= SEEN) if o.visible is not None
                      else np.zeros(t, bool) for o in objs], axis=1)
