@@ -62,5 +62,6 @@ def main() -> None:
               f"{frac(c.seen_frames_on_object, c.seen_frames)} {time.perf_counter() - t0:5.0f}",
               flush=True)
 
+
 if __name__ == "__main__":
     main()

@@ -68,14 +68,15 @@ class TrackingCounts:
         return hits / total if total else float("nan")
 
 
-def _held(video: Video) -> tuple[np.ndarray, np.ndarray]:
-    """(T, K, 4) true colour boxes of the held objects (NaN where not held) and (T, K) bool
-    held and seen (False where visibility is not recorded)."""
+def _held(video: Video) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(T, K, 4) true colour boxes of the held objects (NaN where not held), (T, K) bool held,
+    and (T, K) bool held and seen (False where visibility is not recorded)."""
     objs, t = video.annotations.objects, video.num_frames
     boxes = np.stack([np.where(o.held[:, None], o.color_boxes, np.nan) for o in objs], axis=1)
     seen = np.stack([o.held & (o.visible >= SEEN) if o.visible is not None
                      else np.zeros(t, bool) for o in objs], axis=1)
-    return boxes, seen & np.isfinite(boxes).all(axis=2)
+    held = np.isfinite(boxes).all(axis=2)
+    return boxes, held, seen & held
 
 
 def _on(pred: np.ndarray, truth: np.ndarray) -> np.ndarray:
@@ -95,8 +96,7 @@ def tracking_counts(video: Video, spec: FeaturesSpec | None = None) -> TrackingC
                          "tracks with")
     spec = spec or FeaturesSpec()
     vf = extract_video(video, spec)
-    truth, seen = _held(video)
-    held = np.isfinite(truth).all(axis=2)
+    truth, held, seen = _held(video)
     first, last = vf.clips.frame_ranges[:, 0], vf.clips.frame_ranges[:, 1] - 1
     carried = held[first] & held[last]                        # (C, K)
     carrying = carried.any(axis=1)

@@ -40,7 +40,7 @@ def benchmark(quick: bool = False) -> list[dict]:
     dt = time.perf_counter() - t0
     rows.append({"name": "sim.skeleton_only", "value": frames / dt, "unit": "frames/s",
                  "note": f"{n_vid} kitchen videos, motion + tracking noise + object boxes"})
-    results = {}
+    results, videos = {}, {}
     for label, color, depth, n in (("reduced", (480, 270), (256, 212), 40 if quick else 300),
                                    ("full", (1920, 1080), (512, 424), 3 if quick else 60)):
         t0 = time.perf_counter()
@@ -53,11 +53,12 @@ def benchmark(quick: bool = False) -> list[dict]:
                 break
         fps = n / (time.perf_counter() - t0)
         results[label] = fps
+        videos[label] = g
         rows.append({"name": f"sim.render_{label}", "value": fps, "unit": "frames/s",
                      "note": f"colour {color[0]}x{color[1]}, depth {depth[0]}x{depth[1]}; "
                              f"per-video setup (room ray casting, motion) {setup:.2f} s"})
     # the visibility ground truth: one more drawing of the depth image per frame (in the setup)
-    g = generate_video(_spec((480, 270), (256, 212)), plan)
+    g = videos["reduced"]
     renderer = Renderer(g.scene, g.pose, g.video.camera,
                         RenderParams(color_size=(480, 270), depth_size=(256, 212)),
                         np.random.default_rng(0))
