@@ -8,8 +8,8 @@ import numpy as np
 import torch
 
 from wbtm.features.corpus import MISSING_WORD, Corpus, Document
-from wbtm.inference.time_model import TimeTables
-from wbtm.models.params import Hyper, SamplerState, make_batch
+from wbtm.inference.state import Hyper, SamplerState, TimeTables
+from wbtm.models.params import make_batch
 
 
 def tiny_hyper(K=3, P=2, Nw=6, No=4, use_objects=True, use_time=True, use_correlation=True,

@@ -34,8 +34,8 @@ import torch.nn.functional as F
 from wbtm.inference import mh as _mh
 from wbtm.inference import moments as _mom
 from wbtm.inference import time_model as _tm
+from wbtm.inference.state import Batch, Hyper, SamplerState
 from wbtm.inference.stickbreak import inverse_stick_breaking, log_stick_breaking
-from wbtm.models.params import Batch, Hyper, SamplerState
 
 __all__ = ["SweepInfo", "base_logits", "sample_phi", "sample_pi", "sample_z1", "sample_z2",
            "update_moments", "sweep", "init_state", "joint_loglik", "word_loglik",

@@ -20,7 +20,7 @@ import math
 
 import torch
 
-from wbtm.models.params import TimeTables
+from wbtm.inference.state import TimeTables
 
 __all__ = ["branch_constants", "log_omega", "coefficients", "pair_statistics",
            "estimate_tables", "time_loglik", "uniform_tables", "time_term_at"]

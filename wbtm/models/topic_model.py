@@ -43,6 +43,7 @@ from wbtm.features.corpus import MISSING_WORD, Corpus, Document
 from wbtm.inference import gibbs
 from wbtm.inference import moments as _mom
 from wbtm.inference import time_model as _tm
+from wbtm.inference.state import Batch, Hyper, SamplerState, TimeTables
 from wbtm.models.base import Assignment, Candidate
 from wbtm.models.checkpoint import (
     CheckpointError,
@@ -51,15 +52,7 @@ from wbtm.models.checkpoint import (
     save_checkpoint,
 )
 from wbtm.models.monitor import TrainingMonitor
-from wbtm.models.params import (
-    Batch,
-    Hyper,
-    SamplerState,
-    TimeTables,
-    make_batch,
-    own_frame_share,
-    temporal_weights,
-)
+from wbtm.models.params import make_batch, own_frame_share, temporal_weights
 from wbtm.models.spec import TopicModelSpec, TrainSpec, preset, validate_spec, validate_train_spec
 
 __all__ = ["TopicModel", "MODEL_KIND", "TRAIN_KIND"]
