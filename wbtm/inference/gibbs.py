@@ -26,11 +26,12 @@ Shapes: V videos, C clips, K action-topics, P object-topics, Nw / No, D = dim v_
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import torch
 import torch.nn.functional as F
 
+from wbtm.inference import chain as _chain
 from wbtm.inference import mh as _mh
 from wbtm.inference import moments as _mom
 from wbtm.inference import time_model as _tm
@@ -48,26 +49,50 @@ _DTYPES = {"float64": torch.float64, "float32": torch.float32}
 
 @dataclass(frozen=True)
 class SweepInfo:
-    """Diagnostics of one sweep: MH acceptance rates (NaN when not run)."""
+    """Diagnostics of one sweep: MH acceptance rates (NaN when not run): v_d's two kernels and
+    the sticky chain's whole-video proposals (the time term's accept/reject)."""
 
     accept_independence: float = float("nan")
     accept_random_walk: float = float("nan")
+    accept_chain: float = float("nan")
 
 
 def _word_table(hyper: Hyper, state: SamplerState) -> torch.Tensor:
     """(Nw [+ P No] + 1, K): rows log phi1[:, w], log phi12[:, p, o] and a zero row."""
     K = hyper.n_action_topics
     parts = [state.log_phi1.T]
-    if hyper.use_objects and state.log_phi12 is not None:
+    if hyper.use_objects and state.log_phi12 is not None and not _marginal(hyper):
         parts.append(state.log_phi12.permute(1, 2, 0).reshape(-1, K))
     parts.append(torch.zeros(1, K, dtype=state.log_phi1.dtype, device=state.log_phi1.device))
-    return torch.cat(parts)
+    table = torch.cat(parts)
+    return table if hyper.word_weight == 1.0 else table * hyper.word_weight
+
+
+def _marginal(hyper: Hyper) -> bool:
+    return hyper.use_objects and hyper.z1_objects == "marginal"
+
+
+def object_marginal(hyper: Hyper, state: SamplerState) -> torch.Tensor:
+    """(V, K, No): log sum_p pi2_dp phi12[k, p, o]^tau, the object-word factor of the
+    action-topic update with the object-topic summed out."""
+    lp = state.log_phi12 * hyper.word_weight                            # (K, P, No)
+    top = lp.amax(1, keepdim=True)
+    mix = torch.einsum("vp,kpo->vko", state.log_pi2.exp(), torch.exp(lp - top))
+    return torch.log(mix) + top.squeeze(1)[None]
+
+
+def _object_term(hyper: Hyper, state: SamplerState, batch: Batch) -> torch.Tensor:
+    """(V, C, K) marginal object-word factor of every clip (0 where it has no object-word)."""
+    m = object_marginal(hyper, state).transpose(1, 2)                  # (V, No, K)
+    V, C = batch.objects.shape
+    g = torch.gather(m, 1, batch.objects[..., None].expand(V, C, m.shape[-1]))
+    return g * batch.has_object[..., None]
 
 
 def _word_index(hyper: Hyper, state: SamplerState, batch: Batch) -> torch.Tensor:
     """(V, C, 1 or 2) rows of :func:`_word_table` summed into each clip's word term."""
     ih = batch.human
-    if not (hyper.use_objects and state.log_phi12 is not None):
+    if not (hyper.use_objects and state.log_phi12 is not None) or _marginal(hyper):
         return ih[..., None]
     Nw, No, P = hyper.n_human_words, hyper.n_object_words, hyper.n_object_topics
     io = Nw + state.z2.clamp_min(0) * No + batch.objects
@@ -79,6 +104,16 @@ def base_logits(hyper: Hyper, state: SamplerState, batch: Batch,
                 time_major: bool = False) -> torch.Tensor:
     """log pi1_dk + log phi1[k, wh_n] + log phi12[k, z2_n, wo_n] (object term only where the
     clip has an object-word), no time term. (V, C, K), or (C, V, K) with ``time_major``."""
+    words = word_logits(hyper, state, batch, time_major)
+    return words + (state.log_pi1[None] if time_major else state.log_pi1[:, None])
+
+
+def word_logits(hyper: Hyper, state: SamplerState, batch: Batch,
+                time_major: bool = False) -> torch.Tensor:
+    """The tempered word terms of the action-topic update, tau (log phi1[k, wh_n] + object
+    term): the object term is log phi12[k, z2_n, wo_n] (``z1_objects="conditional"``) or
+    log sum_p pi2_dp phi12[k, p, wo_n] (``"marginal"``; tau inside the sum). (V, C, K), or
+    (C, V, K) with ``time_major``."""
     K = hyper.n_action_topics
     idx = _word_index(hyper, state, batch)
     if time_major:
@@ -86,7 +121,10 @@ def base_logits(hyper: Hyper, state: SamplerState, batch: Batch,
     shape = idx.shape[:2]
     words = F.embedding_bag(idx.reshape(-1, idx.shape[-1]), _word_table(hyper, state),
                             mode="sum").view(*shape, K)
-    return words + (state.log_pi1[None] if time_major else state.log_pi1[:, None])
+    if _marginal(hyper) and state.log_phi12 is not None:
+        obj = _object_term(hyper, state, batch)
+        words = words + (obj.transpose(0, 1) if time_major else obj)
+    return words
 
 
 def _draw(logits: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
@@ -157,21 +195,58 @@ def counts_of(hyper: Hyper, state: SamplerState, batch: Batch):
 
 def sample_phi(hyper: Hyper, state: SamplerState, batch: Batch,
                generator: torch.Generator) -> SamplerState:
-    """phi1 ~ Dir(beta1 + N1), phi12 ~ Dir(beta12 + N12) given the assignments."""
-    n1, n12 = _mom.word_counts(batch.human, batch.objects, batch.mask, batch.has_object,
-                               state.z1, state.z2, hyper.n_action_topics,
-                               hyper.n_object_topics if hyper.use_objects else 0,
-                               hyper.n_human_words,
-                               hyper.n_object_words if hyper.use_objects else 0)
-    log_phi1 = _mom.log_dirichlet(n1 + hyper.beta1, generator)
-    log_phi12 = None if n12 is None else _mom.log_dirichlet(n12 + hyper.beta12, generator)
+    """phi1 ~ Dir(beta1 + tau N1), phi12[k, p] ~ Dir(beta12 + lambda m_p + tau N12[k, p]) given
+    the assignments (tau: ``word_weight``; lambda m_p: the shared object-topic base measure,
+    absent when ``object_sharing`` is 0)."""
+    n1, n12 = _word_counts(hyper, state, batch)
+    tau = hyper.word_weight
+    log_phi1 = _mom.log_dirichlet(tau * n1 + hyper.beta1, generator)
+    log_phi12 = None
+    if n12 is not None:
+        log_phi12 = _mom.log_dirichlet(tau * n12 + _object_prior(hyper, state), generator)
     return state.replace(log_phi1=log_phi1, log_phi12=log_phi12)
 
 
-def sample_pi(hyper: Hyper, state: SamplerState, batch: Batch, generator: torch.Generator
-              ) -> tuple[SamplerState, SweepInfo]:
-    """pi1_d, pi2_d given the counts: MH on v_d (correlated prior) or Dir(alpha + counts)."""
+def _word_counts(hyper: Hyper, state: SamplerState, batch: Batch):
+    return _mom.word_counts(batch.human, batch.objects, batch.mask, batch.has_object,
+                            state.z1, state.z2, hyper.n_action_topics,
+                            hyper.n_object_topics if hyper.use_objects else 0,
+                            hyper.n_human_words,
+                            hyper.n_object_words if hyper.use_objects else 0)
+
+
+def _object_prior(hyper: Hyper, state: SamplerState) -> torch.Tensor | float:
+    """The Dirichlet concentration of phi12[k, p]: beta12 (+ lambda m_p, (1, P, No))."""
+    if hyper.object_sharing <= 0 or state.log_base12 is None:
+        return hyper.beta12
+    return hyper.beta12 + hyper.object_sharing * state.log_base12.exp()[None]
+
+
+def _pi_counts(hyper: Hyper, state: SamplerState, batch: Batch, generator: torch.Generator):
+    """Counts of the draws from pi1_d and pi2_d. With the sticky chain, only fresh draws come
+    from pi1_d: the switch indicators of the clips that kept their topic are drawn given z
+    (:func:`wbtm.inference.chain.fresh_counts`). Also returns (fresh draws among transitions,
+    transitions) for eps, or None without the chain."""
     n1, n2 = counts_of(hyper, state, batch)
+    if not hyper.chain:
+        return n1, n2, None
+    jumps, stays = _chain.transition_counts(state.z1, batch.mask, hyper.n_action_topics)
+    fresh = _chain.fresh_counts(stays, state.log_pi1, state.eps, generator)
+    first = batch.mask[:, 0].to(torch.float64).sum()
+    n_trans = (batch.n_clips - 1).clamp_min(0).sum().to(torch.float64)
+    return jumps + fresh, n2, (jumps.sum() - first + fresh.sum(), n_trans)
+
+
+def sample_pi(hyper: Hyper, state: SamplerState, batch: Batch, generator: torch.Generator,
+              update_switch: bool = True) -> tuple[SamplerState, SweepInfo]:
+    """pi1_d, pi2_d given the counts: MH on v_d (correlated prior) or Dir(alpha + counts); with
+    the sticky chain and ``update_switch`` (and ``sample_switch``), eps from its Beta
+    conditional given the same switch indicators."""
+    n1, n2, switches = _pi_counts(hyper, state, batch, generator)
+    if switches is not None and update_switch and hyper.sample_switch:
+        eps = _chain.sample_switch_prob(switches[0], switches[1], hyper.switch_prior_a,
+                                        hyper.switch_prior_b, generator)
+        state = state.replace(eps=eps.to(state.log_pi1.device))
     if not hyper.use_correlation:
         lp1 = _mom.log_dirichlet(n1 + hyper.alpha, generator)
         lp2 = None if n2 is None else _mom.log_dirichlet(n2 + hyper.alpha, generator)
@@ -223,16 +298,21 @@ def sample_z1(hyper: Hyper, state: SamplerState, batch: Batch,
               generator: torch.Generator) -> SamplerState:
     """Draw every z1 from its full conditional (scan over positions when the time term is on)
     and, with time, the tempered pair statistics of the new z1 (``state.time_stats``)."""
+    if hyper.chain:
+        return sample_z1_chain(hyper, state, batch, generator)[0]
     V, C = batch.n_videos, batch.n_positions
     K = hyper.n_action_topics
     dev = batch.human.device
     if not hyper.use_time:
         U = torch.rand(V, C, 1, dtype=torch.float64, device=dev, generator=generator)
-        factors = [(state.log_phi1.T, batch.human)]
+        if _marginal(hyper):  # the object factor depends on pi2_d: no shared table
+            return state.replace(z1=_draw(base_logits(hyper, state, batch), U) * batch.mask)
+        tau = hyper.word_weight
+        factors = [(state.log_phi1.T * tau, batch.human)]
         idx = _word_index(hyper, state, batch)
         if idx.shape[-1] == 2:
             K = hyper.n_action_topics
-            t2 = torch.cat([state.log_phi12.permute(1, 2, 0).reshape(-1, K),
+            t2 = torch.cat([state.log_phi12.permute(1, 2, 0).reshape(-1, K) * tau,
                             torch.zeros(1, K, dtype=torch.float64, device=dev)])
             factors.append((t2, idx[..., 1] - hyper.n_human_words))
         z = _draw_product(factors, state.log_pi1, U, _DTYPES[hyper.draw_dtype])
@@ -304,14 +384,53 @@ def sample_z1(hyper: Hyper, state: SamplerState, batch: Batch,
     return state.replace(z1=z.T * batch.mask, time_stats=stats.transpose(0, 1).contiguous())
 
 
+def video_time_statistics(hyper: Hyper, z1: torch.Tensor, batch: Batch) -> torch.Tensor:
+    """(V, K, K, 3): each video's pair statistics of ``z1`` times its temporal weight."""
+    st = _tm.pair_statistics(batch.times, z1, batch.mask, hyper.n_action_topics)
+    return st * batch.temporal_weight[:, None, None, None]
+
+
+def sample_z1_chain(hyper: Hyper, state: SamplerState, batch: Batch,
+                    generator: torch.Generator) -> tuple[SamplerState, torch.Tensor | None]:
+    """Every video's whole action-topic sequence in one block (the sticky chain).
+
+    Forward filtering and backward sampling draw z1_d exactly from p(z1_d | pi1_d, eps, word
+    terms) (:func:`word_logits`: the object-topic summed out or given, per ``z1_objects``).
+    Without the time term that is the full conditional. With it, the draw is a proposal for the
+    full conditional, which also holds the tempered pairwise time term T_d(z1_d) (not Markov):
+    the proposal's density cancels everything but the time term, so the Metropolis-Hastings
+    ratio is exp(w_d T_d(z') - w_d T_d(z)), one accept / reject per video. Also returns the
+    per-video acceptance (V,) bool (None without time) and leaves the tempered pair statistics
+    of the new z1 in ``time_stats``.
+    """
+    V, C = batch.n_videos, batch.n_positions
+    dev = batch.human.device
+    emit = word_logits(hyper, state, batch)
+    log_alpha, _ = _chain.forward(emit, state.log_pi1, state.eps, batch.mask)
+    u = torch.rand(V, C, dtype=torch.float64, device=dev, generator=generator)
+    z = _chain.backward_sample(log_alpha, state.log_pi1, state.eps, batch.n_clips, u)
+    z = z * batch.mask
+    if not hyper.use_time:
+        return state.replace(z1=z), None
+    st_new = video_time_statistics(hyper, z, batch)
+    st_old = video_time_statistics(hyper, state.z1, batch)
+    norm = hyper.time_normalise
+    log_a = _tm.time_loglik(st_new, state.time, norm) - _tm.time_loglik(st_old, state.time, norm)
+    u2 = torch.rand(V, dtype=torch.float64, device=dev, generator=generator)
+    acc = torch.log(u2) < log_a
+    z = torch.where(acc[:, None], z, state.z1)
+    st = torch.where(acc[:, None, None, None], st_new, st_old)
+    return state.replace(z1=z, time_stats=st.sum(0)), acc
+
+
 def sample_z2(hyper: Hyper, state: SamplerState, batch: Batch,
               generator: torch.Generator) -> SamplerState:
-    """Draw every z2 at once: p(z2_n = p) ~ pi2_dp phi12[z1_n, p, wo_n]."""
+    """Draw every z2 at once: p(z2_n = p) ~ pi2_dp phi12[z1_n, p, wo_n]^tau."""
     if not hyper.use_objects:
         return state
     K, P, No = hyper.n_action_topics, hyper.n_object_topics, hyper.n_object_words
     V, C = batch.n_videos, batch.n_positions
-    table = state.log_phi12.permute(0, 2, 1).reshape(K * No, P)
+    table = state.log_phi12.permute(0, 2, 1).reshape(K * No, P) * hyper.word_weight
     u = torch.rand(V, C, 1, dtype=torch.float64, device=batch.human.device, generator=generator)
     z2 = _draw_product([(table, state.z1 * No + batch.objects)], state.log_pi2, u,
                        _DTYPES[hyper.draw_dtype])
@@ -321,7 +440,8 @@ def sample_z2(hyper: Hyper, state: SamplerState, batch: Batch,
 def update_moments(hyper: Hyper, state: SamplerState, batch: Batch) -> SamplerState:
     """mu, Sigma from the v_d; theta from the tempered pair statistics of z1 (method of
     moments; each video's pairs weighted by its temporal weight, the weighted moments being
-    the maximiser of the tempered complete-data likelihood)."""
+    the maximiser of the tempered complete-data likelihood); the shared object-topic base
+    measure m_p from the object-words of each object-topic pooled over action-topics."""
     changes = {}
     if hyper.use_correlation:
         changes["mu"], changes["sigma"] = _mom.gaussian_moments(state.v, hyper.sigma_reg)
@@ -332,17 +452,31 @@ def update_moments(hyper: Hyper, state: SamplerState, batch: Batch) -> SamplerSt
             changes["time_stats"] = stats
         changes["time"] = _tm.estimate_tables(stats, hyper.time_pseudo_count,
                                               hyper.time_var_floor)
+    if hyper.use_objects and hyper.object_sharing > 0:
+        changes["log_base12"] = base_measure(hyper, state, batch)
     return state.replace(**changes)
+
+
+def base_measure(hyper: Hyper, state: SamplerState, batch: Batch) -> torch.Tensor:
+    """log m_p (P, No): (sum_k N12[k, p, o] + beta12) normalised over o."""
+    _, n12 = _word_counts(hyper, state, batch)
+    return _mom.log_mean_dirichlet(n12.sum(0), hyper.beta12)
 
 
 def sweep(hyper: Hyper, state: SamplerState, batch: Batch, generator: torch.Generator,
           fixed_globals: bool = False) -> tuple[SamplerState, SweepInfo]:
-    """One sweep: phi | z; pi (v) | z; z1 | .; z2 | .; moments. With ``fixed_globals``
-    (inference on new videos) phi, mu, Sigma and theta are left as they are."""
+    """One sweep: phi | z; pi (v) and eps | z; z1 | .; z2 | z1; moments. With
+    ``fixed_globals`` (inference on new videos) phi, eps, mu, Sigma, theta and the base
+    measure are left as they are."""
     if not fixed_globals:
         state = sample_phi(hyper, state, batch, generator)
-    state, info = sample_pi(hyper, state, batch, generator)
-    state = sample_z1(hyper, state, batch, generator)
+    state, info = sample_pi(hyper, state, batch, generator, update_switch=not fixed_globals)
+    if hyper.chain:
+        state, acc = sample_z1_chain(hyper, state, batch, generator)
+        if acc is not None:
+            info = replace(info, accept_chain=float(acc.to(torch.float64).mean()))
+    else:
+        state = sample_z1(hyper, state, batch, generator)
     state = sample_z2(hyper, state, batch, generator)
     if not fixed_globals:
         state = update_moments(hyper, state, batch)
@@ -352,11 +486,12 @@ def sweep(hyper: Hyper, state: SamplerState, batch: Batch, generator: torch.Gene
 def init_state(hyper: Hyper, batch: Batch, generator: torch.Generator, lda_sweeps: int,
                log_phi1: torch.Tensor | None = None, log_phi12: torch.Tensor | None = None,
                mu: torch.Tensor | None = None, sigma: torch.Tensor | None = None,
-               time=None) -> SamplerState:
-    """Initial state (NOTES 3): random topics, ``lda_sweeps`` plain LDA sweeps (alpha, beta),
-    v_d by inverse stick-breaking of the smoothed LDA proportions, mu / Sigma / theta by
-    moments. Globals passed in (inference with fixed globals) are kept and used in the LDA
-    sweeps instead of being sampled."""
+               time=None, eps: torch.Tensor | None = None) -> SamplerState:
+    """Initial state (docs/design.md, *Initialisation*): random topics, ``lda_sweeps`` plain
+    LDA sweeps (alpha, beta; with the sticky chain, if the model has one), v_d by inverse
+    stick-breaking of the smoothed LDA proportions, mu / Sigma / theta by moments. Globals
+    passed in (inference with fixed globals) are kept and used in the LDA sweeps instead of
+    being sampled."""
     V, C = batch.n_videos, batch.n_positions
     K, P = hyper.n_action_topics, hyper.n_object_topics
     dev = batch.human.device
@@ -377,7 +512,10 @@ def init_state(hyper: Hyper, batch: Batch, generator: torch.Generator, lda_sweep
                          log_pi2=(torch.full((V, P), -torch.log(torch.tensor(float(P))).item(),
                                              dtype=torch.float64, device=dev)
                                   if hyper.use_objects else None),
-                         log_phi12=log_phi12)
+                         log_phi12=log_phi12,
+                         eps=(None if not hyper.chain else eps if eps is not None
+                              else torch.tensor(hyper.switch_prob, dtype=torch.float64,
+                                                device=dev)))
     if fixed:
         # start from the word likelihoods under the fixed globals
         state = sample_z1(lda, state, batch, generator)
@@ -444,13 +582,18 @@ def word_loglik(hyper: Hyper, state: SamplerState, batch: Batch) -> tuple[torch.
 
 
 def joint_loglik(hyper: Hyper, state: SamplerState, batch: Batch) -> dict[str, torch.Tensor]:
-    """Terms of log p(w, z, t, v | globals) of the current state (time term tempered)."""
+    """Terms of log p(w, z, t, v | globals) of the current state: ``words`` (untempered),
+    ``topics`` (log p(z | pi, eps): the sticky chain's, switch indicators summed out, or the
+    independent draws'), ``time`` (tempered), ``prior_v``; ``joint`` is the sampler's target,
+    the words tempered by ``word_weight``."""
     m = batch.mask
     out = {}
     lw = state.log_phi1[state.z1, batch.human]
-    lz = state.log_pi1.gather(1, state.z1)
     total_w = (lw * m).sum()
-    total_z = (lz * m).sum()
+    if hyper.chain:
+        total_z = _chain.chain_loglik(state.z1, m, state.log_pi1, state.eps).sum()
+    else:
+        total_z = (state.log_pi1.gather(1, state.z1) * m).sum()
     if hyper.use_objects and state.log_phi12 is not None:
         z2 = state.z2.clamp_min(0)
         lo = state.log_phi12[state.z1, z2, batch.objects]
@@ -467,5 +610,6 @@ def joint_loglik(hyper: Hyper, state: SamplerState, batch: Batch) -> dict[str, t
     if hyper.use_correlation and state.v is not None:
         chol = torch.linalg.cholesky(state.sigma)
         out["prior_v"] = _mh.gaussian_logpdf(state.v, state.mu, chol).sum()
-    out["joint"] = sum(out.values())
+    out["joint"] = sum(v for k, v in out.items() if k != "words") \
+        + hyper.word_weight * total_w
     return out

@@ -22,7 +22,17 @@ __all__ = ["Hyper", "Batch", "TimeTables", "SamplerState", "to_device"]
 @dataclass(frozen=True)
 class Hyper:
     """The numbers and switches the kernels need (copied from the spec by the facade, so
-    kernels never see a config object)."""
+    kernels never see a config object).
+
+    ``chain``: the sticky action-topic chain (:mod:`wbtm.inference.chain`), its switch
+    probability eps starting at ``switch_prob``, under a Beta(``switch_prior_a``,
+    ``switch_prior_b``) prior and sampled when ``sample_switch`` (else fixed).
+    ``z1_objects``: ``"marginal"`` sums the object-topic out of the action-topic update,
+    ``"conditional"`` (the paper) conditions on the clip's current z2. ``word_weight``:
+    exponent tau of every word likelihood (1: untempered).
+    ``object_sharing``: concentration lambda of the shared object-topic base measure in the
+    prior of phi12[k, p] (0: the paper's symmetric Dirichlet alone).
+    """
 
     n_action_topics: int
     n_object_topics: int
@@ -43,6 +53,14 @@ class Hyper:
     mh_rw_scale: float
     naive_time: bool = False
     draw_dtype: str = "float64"
+    chain: bool = False
+    switch_prob: float = 0.01
+    switch_prior_a: float = 1.0
+    switch_prior_b: float = 1.0
+    sample_switch: bool = True
+    z1_objects: str = "conditional"
+    word_weight: float = 1.0
+    object_sharing: float = 0.0
 
     @property
     def v_dims(self) -> int:
@@ -90,7 +108,8 @@ class Batch:
 
 @dataclass(frozen=True, eq=False)
 class TimeTables:
-    """Parameters theta of the K^2 relative-time distributions Omega (docs/design.md, *Relative-time distribution (Omega)*).
+    """Parameters theta of the K^2 relative-time distributions Omega (docs/design.md,
+    *Relative-time distribution (Omega)*).
 
     Entry ``[a, b]`` describes t_mn = t_m - t_n for a clip m of topic a and a clip n of topic b.
     "m after n" is decided by position in the video (equal to t_m > t_n for strictly
@@ -138,6 +157,11 @@ class SamplerState:
         Pair statistics of the current z1 (see
         :func:`wbtm.inference.time_model.pair_statistics`) summed over videos with each
         video's temporal weight; accumulated during the z1 scan, read by the moment step.
+    eps : () float64 or None
+        Switch probability of the sticky chain (``Hyper.chain``).
+    log_base12 : (P, No) float64 or None
+        log of the shared object-topic base measure m_p (``Hyper.object_sharing`` > 0): the
+        prior of phi12[k, p] is Dirichlet(beta12 + lambda m_p).
     """
 
     z1: torch.Tensor
@@ -151,6 +175,8 @@ class SamplerState:
     sigma: torch.Tensor | None = None
     time: TimeTables | None = None
     time_stats: torch.Tensor | None = None
+    eps: torch.Tensor | None = None
+    log_base12: torch.Tensor | None = None
 
     def replace(self, **changes) -> SamplerState:
         return replace(self, **changes)

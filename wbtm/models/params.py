@@ -14,7 +14,7 @@ import torch
 from wbtm.features.corpus import MISSING_WORD, Corpus, Document
 from wbtm.inference.state import Batch
 
-__all__ = ["make_batch", "temporal_weights", "own_frame_share"]
+__all__ = ["make_batch", "temporal_weights", "own_frame_share", "word_weight"]
 
 
 def own_frame_share(document: Document) -> float:
@@ -26,6 +26,14 @@ def own_frame_share(document: Document) -> float:
     length = float(np.median(r[:, 1] - r[:, 0]))
     step = float(np.median(np.diff(r[:, 0])))
     return 1.0 if length <= 0 else float(np.clip(step / length, 1e-6, 1.0))
+
+
+def word_weight(corpus: Corpus, mode: str) -> float:
+    """tau, the exponent of every word likelihood: the median :func:`own_frame_share` of the
+    documents (``"clip_overlap"``) or 1 (``"none"``)."""
+    if mode == "none" or not corpus.documents:
+        return 1.0
+    return float(np.median([own_frame_share(d) for d in corpus.documents]))
 
 
 def temporal_weights(n_clips: np.ndarray, weight: float, mode: str,

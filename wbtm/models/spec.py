@@ -15,6 +15,8 @@ __all__ = ["TopicModelSpec", "TrainSpec", "preset", "validate_spec", "validate_t
 
 MODEL_NAMES = ("wbtm", "catm", "lda")
 TEMPORAL_WEIGHT_MODES = ("clip_overlap", "inverse_other_clips", "constant")
+Z1_OBJECTS = ("marginal", "conditional")
+WORD_TEMPERS = ("clip_overlap", "none")
 
 
 @dataclass(frozen=True)
@@ -94,6 +96,33 @@ class TopicModelSpec:
     time_term : str
         ``"running"`` (O(K) update per clip from running sufficient statistics) or ``"naive"``
         (direct sum over all other clips; for the benchmark and the equivalence test only).
+    sticky_chain : bool
+        The action-topics of a video form a sticky chain (docs/design.md, *Temporal
+        coherence*): clip n keeps clip n-1's topic with probability 1 - eps, else draws one
+        from pi1_d; each video's sequence is sampled in one block (forward filtering, backward
+        sampling, the time term by Metropolis-Hastings). False: clips draw their topics
+        independently (the paper).
+    switch_prob : float
+        eps: the chain's starting value, or its fixed value when ``sample_switch`` is False.
+    sample_switch : bool
+        Sample eps each sweep from its Beta conditional (prior Beta(``switch_prior_a``,
+        ``switch_prior_b``)) given the chain's switches.
+    switch_prior_a, switch_prior_b : float
+        The Beta prior of eps (pseudo-counts of fresh draws and of kept topics).
+    z1_objects : str
+        ``"marginal"``: the action-topic update sums the object-topic out (sum_p pi2_dp
+        phi12[k, p, wo]) and z2 is drawn given the new z1; ``"conditional"``: the paper's
+        update given the clip's current z2.
+    word_temper : str
+        ``"clip_overlap"``: every word likelihood is raised to tau = step / clip length (the
+        share of a clip's frames it does not share with the next; 1/20 for 20-frame clips at
+        step 1), so that a frame counts once rather than once per clip that holds it;
+        ``"none"``: tau = 1 (the paper).
+    object_sharing : float
+        lambda: phi12[k, p] ~ Dirichlet(beta12 + lambda m_p), m_p the object-word distribution
+        of object-topic p pooled over action-topics (re-estimated each sweep, like Sigma), so an
+        object-topic means the same objects under every action-topic; 0: the paper's symmetric
+        Dirichlet(beta12).
     """
 
     name: str = "wbtm"
@@ -117,6 +146,14 @@ class TopicModelSpec:
     forgotten_word_term: str = "pair_mass"
     draw_dtype: str = "float64"
     time_term: str = "running"
+    sticky_chain: bool = False
+    switch_prob: float = 0.01
+    sample_switch: bool = True
+    switch_prior_a: float = 1.0
+    switch_prior_b: float = 1.0
+    z1_objects: str = "conditional"
+    word_temper: str = "none"
+    object_sharing: float = 0.0
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -211,6 +248,16 @@ def validate_spec(spec: TopicModelSpec) -> None:
            "model.mh_independence_steps + mh_random_walk_steps: expected > 0 with "
            "use_correlation")
     _check(spec.mh_rw_scale > 0, f"model.mh_rw_scale: expected > 0, found {spec.mh_rw_scale}")
+    _check(0 < spec.switch_prob <= 1, f"model.switch_prob: expected in (0, 1], "
+                                      f"found {spec.switch_prob}")
+    for f in ("switch_prior_a", "switch_prior_b"):
+        _check(getattr(spec, f) > 0, f"model.{f}: expected > 0, found {getattr(spec, f)}")
+    _check(spec.z1_objects in Z1_OBJECTS, f"model.z1_objects: expected one of {Z1_OBJECTS}, "
+                                          f"found {spec.z1_objects!r}")
+    _check(spec.word_temper in WORD_TEMPERS, f"model.word_temper: expected one of "
+                                             f"{WORD_TEMPERS}, found {spec.word_temper!r}")
+    _check(spec.object_sharing >= 0, f"model.object_sharing: expected >= 0, "
+                                     f"found {spec.object_sharing}")
 
 
 def validate_train_spec(train: TrainSpec) -> None:

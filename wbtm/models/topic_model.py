@@ -52,7 +52,7 @@ from wbtm.models.checkpoint import (
     save_checkpoint,
 )
 from wbtm.models.monitor import TrainingMonitor
-from wbtm.models.params import make_batch, own_frame_share, temporal_weights
+from wbtm.models.params import make_batch, own_frame_share, temporal_weights, word_weight
 from wbtm.models.spec import TopicModelSpec, TrainSpec, preset, validate_spec, validate_train_spec
 
 __all__ = ["TopicModel", "MODEL_KIND", "TRAIN_KIND"]
@@ -170,7 +170,7 @@ class TopicModel:
         return self.spec.n_object_topics if self.spec.use_objects else 0
 
     # ------------------------------------------------------------------ helpers
-    def _hyper(self, n_human_words: int, n_object_words: int) -> Hyper:
+    def _hyper(self, n_human_words: int, n_object_words: int, tau: float = 1.0) -> Hyper:
         s = self.spec
         return Hyper(n_action_topics=s.n_action_topics,
                      n_object_topics=s.n_object_topics if s.use_objects else 0,
@@ -182,7 +182,11 @@ class TopicModel:
                      time_normalise=s.time_normalise, sigma_reg=s.sigma_reg,
                      mh_independence_steps=s.mh_independence_steps,
                      mh_random_walk_steps=s.mh_random_walk_steps, mh_rw_scale=s.mh_rw_scale,
-                     naive_time=s.time_term == "naive", draw_dtype=s.draw_dtype)
+                     naive_time=s.time_term == "naive", draw_dtype=s.draw_dtype,
+                     chain=s.sticky_chain, switch_prob=s.switch_prob,
+                     switch_prior_a=s.switch_prior_a, switch_prior_b=s.switch_prior_b,
+                     sample_switch=s.sample_switch, z1_objects=s.z1_objects,
+                     word_weight=tau, object_sharing=s.object_sharing if s.use_objects else 0.0)
 
     def _device(self) -> torch.device:
         dev = torch.device(self.train_spec.device)
@@ -274,7 +278,8 @@ class TopicModel:
         _validate_corpus(corpus, self.spec.use_objects)
         tr = self.train_spec
         dev = self._device()
-        hyper = self._hyper(corpus.n_human_words, corpus.n_object_words)
+        hyper = self._hyper(corpus.n_human_words, corpus.n_object_words,
+                            word_weight(corpus, self.spec.word_temper))
         batch = self._batch(corpus)
         K, P = hyper.n_action_topics, max(1, hyper.n_object_topics)
         gen = torch.Generator(device=dev).manual_seed(int(tr.seed))
@@ -362,6 +367,12 @@ class TopicModel:
         if hyper.use_correlation:
             row["mh/accept_independence"] = info.accept_independence
             row["mh/accept_random_walk"] = info.accept_random_walk
+        if hyper.chain:
+            row["chain/switch_prob"] = float(state.eps)
+            row["chain/accept"] = info.accept_chain
+            row["chain/segments_per_video"] = float(
+                ((state.z1[:, 1:] != state.z1[:, :-1]) & batch.mask[:, 1:]).sum()
+                / batch.n_videos) + 1.0
         sizes = torch.bincount(state.z1[batch.mask], minlength=hyper.n_action_topics)
         frac = (sizes.to(torch.float64) / max(1, int(batch.mask.sum()))).tolist()
         row["topics/active"] = float(sum(1 for f in frac if f > 0))
@@ -388,10 +399,13 @@ class TopicModel:
         m1 = acc1 / n_acc
         self.n_human_words_ = corpus.n_human_words
         self.n_object_words_ = corpus.n_object_words if hyper.use_objects else 0
-        self.log_phi1_ = _mom.log_mean_dirichlet(m1, hyper.beta1)
+        tau = hyper.word_weight
+        self.log_phi1_ = _mom.log_mean_dirichlet(tau * m1, hyper.beta1)
         if acc12 is not None:
             m12 = acc12 / n_acc
-            self.log_phi12_ = _mom.log_mean_dirichlet(m12, hyper.beta12)
+            prior = gibbs._object_prior(hyper, state)
+            c12 = tau * m12 + prior
+            self.log_phi12_ = torch.log(c12) - torch.log(c12.sum(-1, keepdim=True))
             mass = m12.sum(-1)
         else:
             self.log_phi12_ = None
@@ -400,6 +414,11 @@ class TopicModel:
         self.mu_ = state.mu
         self.sigma_ = state.sigma
         self.time_ = state.time
+        self.word_weight_ = tau
+        eps = [r["chain/switch_prob"] for r in history[self.train_spec.burn_in:]
+               if "chain/switch_prob" in r]
+        self.switch_prob_ = (None if state.eps is None
+                             else float(np.mean(eps)) if eps else float(state.eps))
         self.sweeps_done_ = max(self.train_spec.n_sweeps, int(history[-1]["step"])
                                 if history else 0)
         self.history_ = history
@@ -416,7 +435,7 @@ class TopicModel:
         self._check_fitted()
         _validate_corpus(corpus, self.spec.use_objects)
         self._check_vocab(corpus)
-        hyper = self._hyper(self.n_human_words_, self.n_object_words_)
+        hyper = self._hyper(self.n_human_words_, self.n_object_words_, self.word_weight_)
         batch = self._batch(corpus)
         dev = batch.human.device
         gen = torch.Generator(device=dev).manual_seed(int(self.train_spec.seed) + 1)
@@ -425,7 +444,9 @@ class TopicModel:
             **{g: getattr(self.time_, g).to(dev) for g in _TIME_FIELDS})
         state = gibbs.init_state(hyper, batch, gen, self.train_spec.init_lda_sweeps,
                                  log_phi1=mv(self.log_phi1_), log_phi12=mv(self.log_phi12_),
-                                 mu=mv(self.mu_), sigma=mv(self.sigma_), time=time)
+                                 mu=mv(self.mu_), sigma=mv(self.sigma_), time=time,
+                                 eps=None if self.switch_prob_ is None else torch.tensor(
+                                     self.switch_prob_, dtype=torch.float64, device=dev))
         return hyper, batch, gen, state
 
     def _sample(self, corpus: Corpus):
@@ -574,6 +595,7 @@ class TopicModel:
         meta = {"kind": MODEL_KIND, "spec": self.spec.to_dict(),
                 "train": self.train_spec.to_dict(), "n_human_words": self.n_human_words_,
                 "n_object_words": self.n_object_words_, "sweeps_done": self.sweeps_done_,
+                "word_weight": self.word_weight_, "switch_prob": self.switch_prob_,
                 "history": self.history_}
         return save_checkpoint(path, tensors, meta)
 
@@ -608,6 +630,9 @@ class TopicModel:
         model.n_human_words_ = int(meta["n_human_words"])
         model.n_object_words_ = int(meta["n_object_words"])
         model.sweeps_done_ = int(meta["sweeps_done"])
+        model.word_weight_ = float(meta.get("word_weight", 1.0))
+        sp = meta.get("switch_prob")
+        model.switch_prob_ = None if sp is None else float(sp)
         model.history_ = list(meta.get("history", []))
         return model
 

@@ -1,0 +1,280 @@
+"""The sticky action-topic chain against exact targets: forward filtering against brute-force
+sums, backward sampling and the whole-video Metropolis-Hastings step against enumerated
+posteriors of tiny videos (chi-square), the switch augmentation against the numerically
+integrated posterior of eps, and the eps -> 1 limit against the independent clips' conditionals.
+Each goodness-of-fit test is paired with a wrong kernel that the same test rejects."""
+
+from __future__ import annotations
+
+import itertools
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+from scipy import stats
+
+from wbtm.features.corpus import MISSING_WORD, Corpus, Document
+from wbtm.inference import chain, gibbs
+
+sys.path.insert(0, str(Path(__file__).parent))
+from _topic_fixtures import (  # noqa: E402
+    batch_of,
+    brute_log_omega,
+    random_state,
+    random_tables,
+    tiny_hyper,
+)
+
+N_CHAINS = 20000
+
+
+def _brute_chain_logp(z, log_pi, eps):
+    lp = float(log_pi[z[0]])
+    for a, b in itertools.pairwise(z):
+        lp += math.log((1 - eps) * (a == b) + eps * math.exp(float(log_pi[b])))
+    return lp
+
+
+def _chi2(samples, keys, probs):
+    index = {k: i for i, k in enumerate(keys)}
+    counts = np.zeros(len(keys))
+    for row in map(tuple, samples):
+        counts[index[row]] += 1
+    expected = probs * len(samples)
+    big = expected >= 5
+    obs = np.append(counts[big], counts[~big].sum())
+    exp = np.append(expected[big], expected[~big].sum())
+    if exp[-1] == 0:
+        obs, exp = obs[:-1], exp[:-1]
+    return stats.chi2.sf(((obs - exp) ** 2 / exp).sum(), len(obs) - 1)
+
+
+def _random_chain_problem(rng, V, C, K):
+    log_emit = torch.tensor(rng.normal(0, 1.5, size=(V, C, K)))
+    log_pi = torch.log(torch.tensor(rng.dirichlet(np.ones(K), size=V)))
+    return log_emit, log_pi
+
+
+@pytest.mark.parametrize("eps", [0.2, 1.0])
+def test_forward_normaliser_and_filter_match_brute_force(eps):
+    rng = np.random.default_rng(0)
+    V, C, K = 3, 5, 3
+    log_emit, log_pi = _random_chain_problem(rng, V, C, K)
+    lengths = torch.tensor([5, 3, 1])
+    mask = torch.arange(C)[None] < lengths[:, None]
+    la, log_z = chain.forward(log_emit, log_pi, torch.tensor(eps, dtype=torch.float64), mask)
+    for v in range(V):
+        L = int(lengths[v])
+        total, last = [], np.zeros(K)
+        for z in itertools.product(range(K), repeat=L):
+            lp = _brute_chain_logp(z, log_pi[v], eps) + sum(float(log_emit[v, n, z[n]])
+                                                             for n in range(L))
+            total.append(lp)
+            last[z[-1]] += math.exp(lp)
+        assert float(log_z[v]) == pytest.approx(np.logaddexp.reduce(total), abs=1e-10)
+        np.testing.assert_allclose(la[v, L - 1].exp().numpy(), last / last.sum(), atol=1e-10)
+        np.testing.assert_allclose(la[v, C - 1].numpy(), la[v, L - 1].numpy())  # padding
+    if eps == 1.0:  # independent clips: each filter row is the clip's own conditional
+        ind = torch.log_softmax(log_emit + log_pi[:, None], -1)
+        np.testing.assert_allclose(la[0].numpy(), ind[0].numpy(), atol=1e-12)
+
+
+def _enumerated(log_emit, log_pi, eps, L, extra=None):
+    K = log_pi.shape[-1]
+    keys, lps = [], []
+    for z in itertools.product(range(K), repeat=L):
+        lp = _brute_chain_logp(z, log_pi, eps) + sum(float(log_emit[n, z[n]]) for n in range(L))
+        if extra is not None:
+            lp += extra(z)
+        keys.append(z)
+        lps.append(lp)
+    lps = np.array(lps)
+    return keys, np.exp(lps - np.logaddexp.reduce(lps))
+
+
+@pytest.mark.parametrize("wrong", [False, True])
+def test_backward_sampling_matches_enumerated_posterior(wrong):
+    rng = np.random.default_rng(1)
+    K, eps = 3, 0.3
+    log_emit, log_pi = _random_chain_problem(rng, 1, 4, K)
+    # two videos of different lengths side by side, repeated over N_CHAINS rows
+    L = torch.tensor([4, 2]).repeat(N_CHAINS)
+    V = L.numel()
+    emit = log_emit.expand(V, 4, K).clone()
+    pi = log_pi.expand(V, K).clone()
+    mask = torch.arange(4)[None] < L[:, None]
+    e = torch.tensor(eps, dtype=torch.float64)
+    la, _ = chain.forward(emit, pi, e, mask)
+    g = torch.Generator().manual_seed(2)
+    u = torch.rand(V, 4, dtype=torch.float64, generator=g)
+    if wrong:  # sampling each clip from its filter alone ignores the chain's coupling
+        z = torch.stack([chain._inverse_cdf(la[:, n].exp(), u[:, n]) for n in range(4)], 1)
+        z = z * mask
+    else:
+        z = chain.backward_sample(la, pi, e, L, u)
+    z = z.numpy()
+    for length, rows in ((4, z[0::2]), (2, z[1::2])):
+        keys, probs = _enumerated(log_emit[0], log_pi[0], eps, length)
+        assert np.all(rows[:, length:] == 0)
+        p = _chi2(rows[:, :length], keys, probs)
+        print(f"length {length} wrong={wrong}: chi2 p {p:.3g}")
+        assert (p < 1e-10) if wrong else (p > 1e-4)
+
+
+def _time_problem(seed=0):
+    """One tiny video with words, object words (one missing) and random time tables."""
+    rng = np.random.default_rng(seed)
+    K, P, Nw, No, C = 2, 2, 3, 3, 4
+    hyper = tiny_hyper(K=K, P=P, Nw=Nw, No=No)
+    t = np.array([0.1, 0.35, 0.6, 0.9])
+    wh = rng.integers(0, Nw, size=C)
+    wo = rng.integers(0, No, size=C)
+    wo[1] = MISSING_WORD
+    doc = Document(name="v", human_words=wh, timestamps=t, object_words=wo)
+    one = random_state(rng, hyper, batch_of(Corpus((doc,), Nw, No), hyper),
+                       tables=random_tables(rng, K, scale=0.5))
+    return hyper, doc, one, (t, wh, wo)
+
+
+TIME_WEIGHT = 0.3
+SEED = 1
+
+
+def _replicate(hyper, doc, one, eps):
+    corpus = Corpus(documents=(doc,) * N_CHAINS, n_human_words=hyper.n_human_words,
+                    n_object_words=hyper.n_object_words)
+    batch = batch_of(corpus, hyper, weight=TIME_WEIGHT, mode="constant")
+    K, P, C = hyper.n_action_topics, hyper.n_object_topics, doc.num_clips
+    state = one.replace(log_pi1=one.log_pi1.expand(N_CHAINS, K).contiguous(),
+                        log_pi2=one.log_pi2.expand(N_CHAINS, P).contiguous(),
+                        z1=torch.zeros(N_CHAINS, C, dtype=torch.int64),
+                        z2=torch.where(batch.has_object, 0, -1),
+                        eps=torch.tensor(eps, dtype=torch.float64))
+    return batch, state
+
+
+@pytest.mark.parametrize("tau", [1.0, 0.5])
+@pytest.mark.parametrize("variant", ["exact", "no_mh"])
+def test_chain_block_with_time_matches_enumerated_posterior(variant, tau):
+    """z1 (object-topics summed out, words tempered by tau) under the sticky chain and the
+    pairwise time term, by FFBS + MH, against enumeration of p(z1 | globals); z2 | z1 after
+    it. Skipping the MH step (accepting every FFBS proposal) is rejected."""
+    hyper, doc, one, (t, wh, wo) = _time_problem(seed=SEED)
+    eps = 0.4
+    hyper = tiny_hyper(K=2, P=2, Nw=3, No=3).__class__(**{
+        **hyper.__dict__, "chain": True, "z1_objects": "marginal", "word_weight": tau,
+        "sample_switch": False})
+    batch, state = _replicate(hyper, doc, one, eps)
+    C = 4
+    pi2 = one.log_pi2[0].exp().numpy()
+    phi12 = one.log_phi12.exp().numpy()
+
+    def extra(z):
+        lp = 0.0
+        for n in range(C):
+            if wo[n] != MISSING_WORD:
+                lp += math.log(float(np.sum(pi2 * phi12[z[n], :, wo[n]] ** tau)))
+        for m in range(C):
+            for n in range(C):
+                if m != n:
+                    lp += TIME_WEIGHT * brute_log_omega(t[m] - t[n], z[m], z[n], m > n,
+                                                        one.time, True)
+        return lp
+
+    emit = tau * one.log_phi1[:, wh].T.numpy()
+    keys, probs = _enumerated(torch.tensor(emit), one.log_pi1[0], eps, C, extra)
+    assert probs.max() < 0.6
+    g = torch.Generator().manual_seed(5)
+    if variant == "no_mh":
+        hyper = hyper.__class__(**{**hyper.__dict__, "use_time": False})
+    for _ in range(25):
+        state, _ = gibbs.sample_z1_chain(hyper, state, batch, g)
+    p = _chi2(state.z1.numpy(), keys, probs)
+    print(f"{variant} tau={tau}: chi2 p {p:.3g}")
+    assert (p > 1e-4) if variant == "exact" else (p < 1e-10)
+
+
+def test_z2_given_z1_completes_the_joint_block():
+    """(z1, z2) from the marginal z1 block then z2 | z1 match the enumerated joint."""
+    hyper, doc, one, (t, wh, wo) = _time_problem(seed=3)
+    hyper = hyper.__class__(**{**hyper.__dict__, "chain": True, "z1_objects": "marginal",
+                               "use_time": False, "word_weight": 0.7, "sample_switch": False})
+    batch, state = _replicate(hyper, doc, one, 0.5)
+    g = torch.Generator().manual_seed(11)
+    state, _ = gibbs.sample_z1_chain(hyper, state, batch, g)
+    state = gibbs.sample_z2(hyper, state, batch, g)
+    C, K, P = 4, 2, 2
+    obj = [n for n in range(C) if wo[n] != MISSING_WORD]
+    keys, lps = [], []
+    for z1 in itertools.product(range(K), repeat=C):
+        for z2o in itertools.product(range(P), repeat=len(obj)):
+            z2 = [-1] * C
+            for n, p in zip(obj, z2o, strict=True):
+                z2[n] = p
+            lp = _brute_chain_logp(z1, one.log_pi1[0], 0.5)
+            for n in range(C):
+                lp += 0.7 * float(one.log_phi1[z1[n], wh[n]])
+                if z2[n] >= 0:
+                    lp += float(one.log_pi2[0, z2[n]]) + 0.7 * float(
+                        one.log_phi12[z1[n], z2[n], wo[n]])
+            keys.append(tuple(z1) + tuple(z2))
+            lps.append(lp)
+    lps = np.array(lps)
+    probs = np.exp(lps - np.logaddexp.reduce(lps))
+    samples = torch.cat([state.z1, state.z2], 1).numpy()
+    p = _chi2(samples, keys, probs)
+    print(f"joint block: chi2 p {p:.3g}")
+    assert p > 1e-4
+
+
+def test_chain_loglik_sums_the_switch_indicators_out():
+    rng = np.random.default_rng(4)
+    K, C = 3, 6
+    log_pi = torch.log(torch.tensor(rng.dirichlet(np.ones(K), size=2)))
+    z = torch.tensor(rng.integers(0, K, size=(2, C)))
+    z[1, 2:] = z[1, 1]
+    mask = torch.ones(2, C, dtype=torch.bool)
+    mask[1, 5:] = False
+    eps = 0.25
+    got = chain.chain_loglik(z, mask, log_pi, torch.tensor(eps, dtype=torch.float64))
+    for v, L in ((0, 6), (1, 5)):
+        assert float(got[v]) == pytest.approx(
+            _brute_chain_logp(z[v, :L].tolist(), log_pi[v], eps), abs=1e-12)
+
+
+@pytest.mark.parametrize("wrong", [False, True])
+def test_switch_augmentation_samples_the_posterior_of_eps(wrong):
+    """Given a fixed z and pi, alternating fresh_counts (switches | z, eps) and
+    sample_switch_prob (eps | switches) leaves p(eps | z, pi) ~ Beta(a, b) p(z | pi, eps)
+    invariant (KS against the posterior integrated on a grid). Counting only the topic changes
+    as switches (no fresh draws among the stays) is rejected."""
+    rng = np.random.default_rng(6)
+    K, C = 3, 30
+    pi = np.array([0.6, 0.3, 0.1])
+    z = np.repeat([0, 0, 1, 0, 2], 6)[:C]
+    a, b = 2.0, 3.0
+    zt = torch.tensor(z)[None]
+    mask = torch.ones(1, C, dtype=torch.bool)
+    log_pi = torch.log(torch.tensor(pi))[None]
+    grid = np.linspace(1e-4, 1 - 1e-4, 20001)
+    lp = stats.beta.logpdf(grid, a, b)
+    for i, j in itertools.pairwise(z):  # p(z | pi, eps) on the grid, transition by transition
+        lp = lp + np.log((1 - grid) * (i == j) + grid * pi[j])
+    cdf = np.cumsum(np.exp(lp - lp.max()))
+    cdf /= cdf[-1]
+    jumps, stays = chain.transition_counts(zt, mask, K)
+    n_jumps = float(jumps.sum()) - 1.0
+    g = torch.Generator().manual_seed(8)
+    n = 20000  # independent chains, one per row, a few steps each
+    e = torch.tensor(rng.uniform(0.05, 0.95, size=(n, 1)))
+    stays = stays.expand(n, K)
+    for _ in range(15):
+        fresh = (torch.zeros(n) if wrong
+                 else chain.fresh_counts(stays, log_pi.expand(n, K), e, g).sum(-1))
+        e = chain.sample_switch_prob(n_jumps + fresh, torch.tensor(C - 1.0), a, b, g)[:, None]
+    ks = stats.kstest(e[:, 0].numpy(), lambda q: np.interp(q, grid, cdf))
+    print(f"wrong={wrong}: KS p {ks.pvalue:.3g}")
+    assert (ks.pvalue < 1e-6) if wrong else (ks.pvalue > 1e-4)

@@ -1,0 +1,179 @@
+"""The sticky action-topic chain: forward filtering and backward sampling of each video's whole
+topic sequence, batched over padded videos, and the switch statistics of the chain.
+
+The chain (a hidden topic Markov model, Gruber, Rosen-Zvi and Weiss, AISTATS 2007): the first
+clip of video d draws its topic from pi_d; every later clip keeps the previous clip's topic with
+probability 1 - eps, else draws a fresh one from pi_d (which may be the same topic again):
+
+    p(z_n = k | z_{n-1} = j) = (1 - eps) [k = j] + eps pi_dk.
+
+The transition matrix is a rank-one update of the identity, so one forward step costs O(K)
+per video instead of O(K^2). Given a per-clip emission log-likelihood ``log_emit`` (V, C, K),
+:func:`forward` filters and :func:`backward_sample` draws the whole sequence exactly from
+p(z | emissions, pi, eps). Switch indicators (was clip n a fresh draw?) are not kept in the
+state: :func:`fresh_counts` draws them given z when pi or eps is updated (data augmentation),
+so pi_d and eps have their usual conjugate (or MH) updates from counts of fresh draws.
+
+Pure tensor functions with explicit generators; no config, no logging, no I/O. Everything is
+in log space (no underflow at any video length).
+Shapes: V videos, C clips (padded), K action-topics.
+"""
+
+from __future__ import annotations
+
+import torch
+
+__all__ = ["forward", "backward_sample", "transition_counts", "fresh_counts",
+           "chain_loglik", "sample_switch_prob"]
+
+
+def _mix(log_alpha: torch.Tensor, log_pi: torch.Tensor, log_stay: torch.Tensor,
+         log_eps: torch.Tensor) -> torch.Tensor:
+    """log of sum_j alpha(j) p(k | j) for a normalised alpha: (1 - eps) alpha(k) + eps pi(k)."""
+    return torch.logaddexp(log_alpha + log_stay, log_pi + log_eps)
+
+
+def forward(log_emit: torch.Tensor, log_pi: torch.Tensor, eps: torch.Tensor,
+            mask: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """Forward filtering of every video at once.
+
+    Parameters
+    ----------
+    log_emit : (V, C, K)
+        Emission log-likelihood of each clip under each topic (any additive constant per clip).
+    log_pi : (V, K)
+        log pi_d.
+    eps : scalar tensor in (0, 1]
+        Switch probability (1: clips independent given pi_d).
+    mask : (V, C) bool
+        Real clips (each video's clips first, padding after).
+
+    Returns
+    -------
+    log_alpha : (V, C, K)
+        log p(z_n = k | emissions of clips 0..n), normalised per clip (padding repeats the last
+        real clip's row).
+    log_z : (V,)
+        log of the emissions' marginal likelihood sum_z p(z | pi, eps) prod_n emit_n(z_n).
+    """
+    V, C, K = log_emit.shape
+    dt = log_emit.dtype
+    log_eps = torch.log(eps.to(dt))
+    log_stay = torch.log1p(-eps.to(dt)) if float(eps) < 1.0 else torch.tensor(-torch.inf, dtype=dt)
+    out = torch.empty_like(log_emit)
+    log_z = torch.zeros(V, dtype=dt, device=log_emit.device)
+    prev = log_pi
+    for n in range(C):
+        a = log_emit[:, n] + (log_pi if n == 0 else _mix(prev, log_pi, log_stay, log_eps))
+        c = torch.logsumexp(a, -1, keepdim=True)
+        a = a - c
+        m = mask[:, n]
+        if n == 0:
+            prev = a
+        else:
+            prev = torch.where(m[:, None], a, prev)
+        out[:, n] = prev
+        log_z += torch.where(m, c.squeeze(-1), torch.zeros_like(log_z))
+    return out, log_z
+
+
+def _inverse_cdf(w: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
+    """Draw along the last axis of non-negative weights ``w`` (V, K) with uniforms ``u`` (V,)."""
+    c = torch.cumsum(w, -1)
+    z = torch.searchsorted(c, (u * c[:, -1]).unsqueeze(-1), right=True).squeeze(-1)
+    return z.clamp_max(w.shape[-1] - 1)
+
+
+def backward_sample(log_alpha: torch.Tensor, log_pi: torch.Tensor, eps: torch.Tensor,
+                    n_clips: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
+    """Backward sampling: z_{L-1} ~ alpha_{L-1}, then z_n ~ alpha_n(k) p(z_{n+1} | k).
+
+    Parameters
+    ----------
+    log_alpha : (V, C, K) from :func:`forward`.
+    log_pi : (V, K)
+    eps : scalar tensor
+    n_clips : (V,) int64, each video's length L (>= 1).
+    u : (V, C) uniforms, one per clip.
+
+    Returns
+    -------
+    (V, C) int64, 0 in padding.
+    """
+    V, C, K = log_alpha.shape
+    dt = log_alpha.dtype
+    e = eps.to(dt)
+    z = torch.zeros(V, C, dtype=torch.int64, device=log_alpha.device)
+    nxt = torch.zeros(V, dtype=torch.int64, device=log_alpha.device)
+    pi = log_pi.exp()
+    ar = torch.arange(V, device=log_alpha.device)
+    for n in range(C - 1, -1, -1):
+        la = log_alpha[:, n]
+        alpha = torch.exp(la - la.amax(-1, keepdim=True))
+        # p(z_n = k | z_{n+1} = j) ~ alpha(k) (eps pi_j + (1 - eps) [k = j])
+        w = alpha * (e * pi[ar, nxt])[:, None]
+        w[ar, nxt] += (1.0 - e) * alpha[ar, nxt]
+        last = n_clips - 1 == n
+        w = torch.where(last[:, None], alpha, w)
+        zn = _inverse_cdf(w, u[:, n])
+        zn = torch.where(n < n_clips, zn, torch.zeros_like(zn))
+        z[:, n] = zn
+        nxt = torch.where(n < n_clips, zn, nxt)
+    return z
+
+
+def transition_counts(z: torch.Tensor, mask: torch.Tensor, n_topics: int
+                      ) -> tuple[torch.Tensor, torch.Tensor]:
+    """Per video and topic: ``jumps`` (the first clip, and clips whose topic differs from the
+    previous one: certainly fresh draws) and ``stays`` (clips that keep the previous topic).
+
+    Returns
+    -------
+    jumps, stays : (V, K) float64
+    """
+    V, C = z.shape
+    dt = torch.float64
+    first = torch.zeros(V, C, dtype=torch.bool, device=z.device)
+    first[:, 0] = True
+    same = torch.zeros_like(first)
+    same[:, 1:] = z[:, 1:] == z[:, :-1]
+    real = mask
+    jumps = torch.zeros(V, n_topics, dtype=dt, device=z.device)
+    stays = torch.zeros_like(jumps)
+    jumps.scatter_add_(1, z, (real & (first | ~same)).to(dt))
+    stays.scatter_add_(1, z, (real & ~first & same).to(dt))
+    return jumps, stays
+
+
+def fresh_counts(stays: torch.Tensor, log_pi: torch.Tensor, eps: torch.Tensor,
+                 generator: torch.Generator) -> torch.Tensor:
+    """How many of the ``stays`` (V, K) were fresh draws that landed on the same topic:
+    Binomial(stays_k, eps pi_k / (1 - eps + eps pi_k)) (the switch indicators given z; ``eps``
+    a scalar or broadcastable to (V, K))."""
+    e = eps.to(stays.dtype)
+    pi = log_pi.exp()
+    p = (e * pi / (1.0 - e + e * pi)).clamp(0.0, 1.0)
+    return torch.binomial(stays, p, generator=generator)
+
+
+def chain_loglik(z: torch.Tensor, mask: torch.Tensor, log_pi: torch.Tensor,
+                 eps: torch.Tensor) -> torch.Tensor:
+    """log p(z | pi, eps) per video (V,), switch indicators summed out."""
+    jumps, stays = transition_counts(z, mask, log_pi.shape[-1])
+    e = eps.to(log_pi.dtype)
+    V, C = z.shape
+    n_jump_transitions = jumps.sum(-1) - mask[:, 0].to(log_pi.dtype)
+    stay_term = (stays * torch.log((1.0 - e) + e * log_pi.exp())).sum(-1)
+    return (jumps * log_pi).sum(-1) + n_jump_transitions * torch.log(e) + stay_term
+
+
+def sample_switch_prob(n_fresh: torch.Tensor, n_transitions: torch.Tensor, prior_a: float,
+                       prior_b: float, generator: torch.Generator) -> torch.Tensor:
+    """eps | switches ~ Beta(a + fresh draws, b + transitions that kept the topic)
+    (``n_fresh`` and ``n_transitions`` count transitions only, not first clips; elementwise
+    over tensors of any shape, 0-d for the model's one eps)."""
+    f = torch.as_tensor(n_fresh, dtype=torch.float64)
+    n = torch.as_tensor(n_transitions, dtype=torch.float64)
+    ga = torch._standard_gamma(prior_a + f, generator=generator)
+    gb = torch._standard_gamma(prior_b + (n - f), generator=generator)
+    return ga / (ga + gb)
