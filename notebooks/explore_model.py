@@ -59,9 +59,10 @@ from omegaconf import OmegaConf
 from wbtm.config import to_spec
 from wbtm.data import open_dataset
 from wbtm.eval.mapping import fit_mapping
-from wbtm.eval.metrics import clip_confidence, frame_predictions
+from wbtm.eval.metrics import clip_confidence
 from wbtm.eval.protocol import scene_data
 from wbtm.eval.report import write_json, write_png
+from wbtm.features.frames import frame_predictions
 from wbtm.features.pipeline import build_corpus
 from wbtm.features.spec import FeaturesSpec
 from wbtm.inference.stickbreak import log_stick_breaking

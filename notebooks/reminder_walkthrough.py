@@ -15,7 +15,7 @@
 # # A reminder, step by step (Algorithm 1)
 #
 # One test video through Watch-Bot's forgotten-action detection, every step spelled out with
-# the same functions `wbtm-eval` uses (`wbtm.inference.patching`, `wbtm.inference.locate`):
+# the same functions `wbtm-eval` uses (`wbtm.detection`):
 #
 # 1. assign action-topics to the query's clips (inference with the learned model);
 # 2. merge clips into **segments** and find the **segmentation points**;
@@ -52,30 +52,25 @@ from omegaconf import OmegaConf
 
 from wbtm.config import to_spec
 from wbtm.data import open_dataset
+from wbtm.detection.bank import SegmentBank
+from wbtm.detection.calibration import choose_threshold
+from wbtm.detection.detect import TOP_TUPLES, apply_threshold, detect
+from wbtm.detection.locate import locate_object
+from wbtm.detection.score import forget_score
+from wbtm.detection.segments import clip_segments, segmentation_points
 from wbtm.eval.mapping import fit_mapping
 from wbtm.eval.metrics import (
     box_iou,
     clip_confidence,
     forgotten_correct,
-    frame_predictions,
     object_correct,
 )
 from wbtm.eval.protocol import scene_data
 from wbtm.eval.report import detection_picture, write_json, write_png
 from wbtm.eval.spec import EvalSpec
+from wbtm.features.frames import frame_predictions
 from wbtm.features.pipeline import build_corpus
 from wbtm.features.spec import FeaturesSpec
-from wbtm.inference.locate import locate_object
-from wbtm.inference.patching import (
-    TOP_TUPLES,
-    SegmentBank,
-    apply_threshold,
-    choose_threshold,
-    clip_segments,
-    detect,
-    forget_score,
-    segmentation_points,
-)
 from wbtm.models.registry import model_spec, train_spec
 from wbtm.models.topic_model import TopicModel
 from wbtm.sim.generate import simulate

@@ -14,7 +14,7 @@ Algorithm 1 starts from when the object-topic has no other clip. Features come f
 ``wbtm.features.pipeline.build_corpus`` with the default settings (cached in ``--cache``).
 
 The third figure is the box the localisation returns first when depth frames exist, the largest
-region that appeared since the video's first frames (``wbtm.inference.locate.appeared_regions``
+region that appeared since the video's first frames (``wbtm.detection.locate.appeared_regions``
 with the default ``LocateSpec``), per forgotten object: it does not depend on any model.
 """
 
@@ -27,12 +27,12 @@ from pathlib import Path
 import numpy as np
 
 from wbtm.data import open_dataset
+from wbtm.detection.locate import LocateSpec
 from wbtm.eval.metrics import BOX_IOU, box_iou
 from wbtm.eval.protocol import scene_data
 from wbtm.features.corpus import MISSING_WORD
 from wbtm.features.pipeline import build_corpus
 from wbtm.features.spec import FeaturesSpec
-from wbtm.inference.locate import LocateSpec
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -81,7 +81,7 @@ def doc_probs(g: dict, video: str) -> np.ndarray:
 
 def test_reminder_walkthrough(tmp_path, cache_dir, monkeypatch):
     g, out = _run("reminder_walkthrough.py", tmp_path, cache_dir, monkeypatch)
-    assert g["matches"], (g["stepwise"], g["detection"])  # step by step == patching.detect
+    assert g["matches"], (g["stepwise"], g["detection"])  # step by step == detection.detect
     det, step = g["detection"], g["stepwise"]
     assert det.forgotten == step["forgotten"] and det.score == step["score"]
     assert g["truth"].forgotten_class  # the default query is a forgotten video

@@ -1,9 +1,10 @@
 """wbtm: Watch-Bot, unsupervised learning of actions and their relations from RGB-D videos.
 
 The package folders are the pipeline, in the order data flows: ``data`` (recordings in and out),
-``sim`` (the activity simulator), ``features`` (clips, words, corpus), ``models`` (specs,
-parameters, estimators, checkpoints), ``inference`` (sampler kernels, patching), ``eval``
-(mapping, metrics, protocol), ``runtime`` (devices, pointing, watching) and ``cli`` (Hydra apps).
+``sim`` (the activity simulator), ``features`` (clips, words, corpus), ``inference`` (sampler
+kernels), ``models`` (specs, parameters, estimators, checkpoints), ``detection`` (Algorithm 1:
+forgotten actions and their objects), ``eval`` (mapping, metrics, protocol), ``runtime``
+(devices, pointing, watching) and ``cli`` (Hydra apps).
 Nothing is imported eagerly: ``import wbtm`` is cheap.
 """
 

@@ -8,10 +8,10 @@ from wbtm.eval.mapping import apply_mapping, fit_mapping
 from wbtm.eval.metrics import (
     box_iou,
     frame_accuracy,
-    frame_predictions,
     segment_accuracy,
     segment_average_precision,
 )
+from wbtm.features.frames import frame_predictions
 
 label_arrays = st.lists(st.integers(0, 3), min_size=1, max_size=40).map(np.array)
 boxes = st.tuples(*[st.floats(0, 50, allow_nan=False)] * 4).map(

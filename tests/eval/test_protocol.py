@@ -12,11 +12,12 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from wbtm.eval.protocol import SceneData, VideoTruth, evaluate_run, run_protocol
+from wbtm.detection.calibration import VideoTruth
+from wbtm.detection.locate import LocateSpec
+from wbtm.eval.protocol import SceneData, evaluate_run, run_protocol
 from wbtm.eval.report import aggregate
 from wbtm.eval.spec import EvalSpec
 from wbtm.features.corpus import MISSING_WORD, Corpus, Document
-from wbtm.inference.locate import LocateSpec
 from wbtm.models.base import Assignment, Candidate
 
 ACTION = 10  # frames per action

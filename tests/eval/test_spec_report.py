@@ -10,7 +10,9 @@ import yaml
 from omegaconf import DictConfig, OmegaConf
 
 from wbtm.data.video import Annotations, Forgotten
-from wbtm.eval.protocol import VideoTruth, truth_from_annotations
+from wbtm.detection.calibration import VideoTruth
+from wbtm.detection.locate import LocateSpec
+from wbtm.eval.protocol import truth_from_annotations
 from wbtm.eval.report import (
     PAPER_TABLE_I,
     collect_results,
@@ -25,7 +27,6 @@ from wbtm.eval.report import (
     write_png,
 )
 from wbtm.eval.spec import EvalSpec
-from wbtm.inference.locate import LocateSpec
 
 CONF = Path(__file__).resolve().parents[2] / "conf" / "eval" / "default.yaml"
 

@@ -9,7 +9,7 @@ import numpy as np
 
 from wbtm.data import Video, write_class_names, write_dataset_meta, write_split, write_video
 from wbtm.data.camera import KinectCamera
-from wbtm.eval.protocol import VideoTruth
+from wbtm.detection.calibration import VideoTruth
 from wbtm.eval.spec import EvalSpec
 from wbtm.features.corpus import Corpus, Document
 from wbtm.features.dictionary import fit_dictionary

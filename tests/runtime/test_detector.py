@@ -9,9 +9,10 @@ import numpy as np
 import pytest
 
 from wbtm.data import Video
+from wbtm.detection.bank import SegmentBank
+from wbtm.detection.detect import detect
 from wbtm.eval.protocol import SceneData, evaluate_run
 from wbtm.features.corpus import Corpus
-from wbtm.inference.patching import SegmentBank, detect
 from wbtm.runtime.detector import ModelDetector, calibrate, train_documents
 from wbtm.runtime.sources import Frame
 from wbtm.runtime.watch import Detector, Reminder

@@ -139,7 +139,7 @@ def test_watch_idle_end_and_no_retrigger_while_still():
 def test_watch_says_why_there_is_no_reminder():
     """An activity that ends without a reminder writes a no_reminder line: the detection's
     reason, class, score and threshold (an infinite threshold, "claim none", as null)."""
-    from wbtm.inference.patching import Detection
+    from wbtm.detection.detect import Detection
 
     t = 300
     moving = np.arange(t) < 90

@@ -12,15 +12,17 @@ from collections.abc import Callable
 
 import numpy as np
 
+from wbtm.detection.bank import BankSegment, SegmentBank
+from wbtm.detection.detect import detect
+from wbtm.detection.locate import LocateSpec, locate_object
+from wbtm.detection.score import forget_score
 from wbtm.eval.metrics import (
     frame_accuracy,
-    frame_predictions,
     segment_accuracy,
     segment_average_precision,
 )
 from wbtm.features.corpus import Document
-from wbtm.inference.locate import LocateSpec, locate_object
-from wbtm.inference.patching import BankSegment, SegmentBank, detect, forget_score
+from wbtm.features.frames import frame_predictions
 from wbtm.models.base import Assignment, Candidate
 
 __all__ = ["benchmark"]
@@ -89,7 +91,7 @@ def benchmark(quick: bool = False) -> list[dict]:
     before, after = rng.normal(size=(120, feats_dim)), rng.normal(size=(200, feats_dim))
     n_calls = 200 if quick else 1000
     sec = _best_time(lambda: [forget_score(seg, before, after) for _ in range(n_calls)], repeat)
-    rows.append({"name": "patching.forget_score", "value": 1e6 * sec / n_calls, "unit": "us",
+    rows.append({"name": "detection.forget_score", "value": 1e6 * sec / n_calls, "unit": "us",
                  "note": f"segments of 120-200 frames, F={feats_dim}"})
 
     n_bank = 40 if quick else 129
@@ -110,7 +112,7 @@ def benchmark(quick: bool = False) -> list[dict]:
     assign = Assignment("q", q_topics, np.eye(k)[q_topics])
     est = _BenchEstimator(k, 4)
     sec = _best_time(lambda: detect(query, assign, est, bank), repeat)
-    rows.append({"name": "patching.detect", "value": 1e3 * sec, "unit": "ms",
+    rows.append({"name": "detection.detect", "value": 1e3 * sec, "unit": "ms",
                  "note": f"one query, bank of {len(bank_segs)} segments, top-3 tuples"})
 
     h, w = 1080, 1920

@@ -6,19 +6,9 @@ topics, per-frame labels and boxes as numpy arrays.
 
 Conventions (each one is tested in ``tests/eval/test_metrics.py``):
 
-* **Clips to frames** (:func:`frame_predictions`). Rule ``"centre"`` (the default): a frame
-  takes the topic of the clip whose centre is nearest to the frame's centre (ties: the earlier
-  clip); with 20-frame clips at step 1, the clip starting 10 frames earlier, clip 0 for the
-  first frames and the last clip for the last ones (``wbtm.features`` timestamps clips at
-  their centres, so this puts each topic where the model saw it). Rule ``"start"``: a frame
-  takes the topic of the last clip that starts at or before it, provided that clip still
-  covers it; with 20-frame clips at step 1 the clip starting at that frame, and the last 19
-  frames take the last clip's topic. Rule ``"majority"``: a frame takes the most frequent
-  topic among all clips covering it (ties: the smallest topic id). A frame that no clip covers
-  gets topic ``-1`` (it counts as wrong in Frame-Acc and never belongs to a predicted
-  segment). The frame's confidence is the probability of the assigned topic in the clip that
-  gave it (``"centre"``, ``"start"``), or the mean of those probabilities over the covering
-  clips that voted for the winning topic (``"majority"``).
+* **Clips to frames**: :func:`wbtm.features.frames.frame_predictions` (rules ``"centre"``, the
+  default, ``"start"`` and ``"majority"``; a frame no clip covers gets topic ``-1`` and counts as
+  wrong in Frame-Acc).
 * **Background.** Ground-truth frames labelled 0 (no action) take no part in any score: they are
   not counted in Frame-Acc, ground-truth segments are runs of one non-zero class, and segment
   IoU counts only frames whose ground-truth label is non-zero (a prediction that runs through a
@@ -54,16 +44,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from wbtm.detection.calibration import FORGOTTEN_FRACTION, forgotten_correct
+
 __all__ = [
     "SEGMENT_IOU",
     "FORGOTTEN_FRACTION",
     "BOX_IOU",
-    "FRAME_RULES",
     "Segment",
     "ClassScores",
     "clip_confidence",
-    "frame_clip_index",
-    "frame_predictions",
     "segments",
     "segment_iou",
     "frame_accuracy",
@@ -78,11 +67,8 @@ __all__ = [
 
 SEGMENT_IOU = 0.4
 """A segment is matched when IoU > 0.4 (the paper, after Pirsiavash and Ramanan 2014)."""
-FORGOTTEN_FRACTION = 0.5
-"""A returned forgotten segment is correct when more than 50% of it is the forgotten action."""
 BOX_IOU = 0.4
 """A returned object box is correct when IoU > 0.4 with the ground-truth box."""
-FRAME_RULES = ("start", "centre", "majority")
 
 
 @dataclass(frozen=True)
@@ -121,115 +107,6 @@ def clip_confidence(action_topics: np.ndarray, action_probs: np.ndarray) -> np.n
             f"action_probs: expected shape ({topics.shape[0]}, K), found {probs.shape}"
         )
     return probs[np.arange(topics.shape[0]), topics]
-
-
-def _check_ranges(frame_ranges: np.ndarray, n_clips: int) -> np.ndarray:
-    ranges = np.asarray(frame_ranges, dtype=np.int64)
-    if ranges.shape != (n_clips, 2):
-        raise ValueError(f"frame_ranges: expected shape ({n_clips}, 2), found {ranges.shape}")
-    if n_clips and np.any(np.diff(ranges[:, 0]) < 0):
-        raise ValueError("frame_ranges: clip starts must be non-decreasing")
-    return ranges
-
-
-def frame_clip_index(
-    frame_ranges: np.ndarray, num_frames: int, rule: str = "centre"
-) -> np.ndarray:
-    """The clip that gives each frame its topic under rule ``"start"`` or ``"centre"``.
-
-    Returns (T,) int64, non-decreasing where defined, ``-1`` where no clip covers the frame.
-    """
-    if rule not in ("start", "centre"):
-        raise ValueError(f"rule: expected 'start' or 'centre' (one clip per frame), found {rule!r}")
-    ranges = _check_ranges(frame_ranges, np.shape(frame_ranges)[0])
-    out = np.full(num_frames, -1, dtype=np.int64)
-    if ranges.shape[0] == 0 or num_frames == 0:
-        return out
-    frames = np.arange(num_frames)
-    if rule == "start":
-        idx = np.searchsorted(ranges[:, 0], frames, side="right") - 1
-    else:
-        centres = ranges.sum(axis=1) / 2.0
-        order = np.argsort(centres, kind="stable")
-        c = centres[order]
-        pos = np.clip(np.searchsorted(c, frames + 0.5, side="left"), 1, max(1, c.size - 1))
-        if c.size == 1:
-            idx = np.zeros(num_frames, dtype=np.int64)
-        else:
-            left, right = pos - 1, pos
-            take_left = (frames + 0.5 - c[left]) <= (c[right] - (frames + 0.5))
-            idx = order[np.where(take_left, left, right)]
-    ok = idx >= 0
-    ok[ok] &= (frames[ok] >= ranges[idx[ok], 0]) & (frames[ok] < ranges[idx[ok], 1])
-    out[ok] = idx[ok]
-    return out
-
-
-def frame_predictions(
-    clip_topics: np.ndarray,
-    frame_ranges: np.ndarray,
-    num_frames: int,
-    confidence: np.ndarray | None = None,
-    rule: str = "centre",
-) -> tuple[np.ndarray, np.ndarray]:
-    """Per-frame topics and confidences from per-clip topics (see the module docstring).
-
-    Parameters
-    ----------
-    clip_topics : (C,) int
-        Topic of each clip (>= 0).
-    frame_ranges : (C, 2) int
-        Frames ``[start, end)`` of each clip, starts non-decreasing.
-    num_frames : int
-        T, the number of frames of the video.
-    confidence : (C,) float, optional
-        Probability of each clip's topic (:func:`clip_confidence`); ones when omitted.
-    rule : {"start", "centre", "majority"}
-
-    Returns
-    -------
-    topics : (T,) int64
-        ``-1`` where no clip covers the frame.
-    frame_confidence : (T,) float64
-        0 where no clip covers the frame.
-    """
-    topics = np.asarray(clip_topics, dtype=np.int64)
-    n_clips = topics.shape[0]
-    ranges = _check_ranges(frame_ranges, n_clips)
-    if rule not in FRAME_RULES:
-        raise ValueError(f"rule: expected one of {FRAME_RULES}, found {rule!r}")
-    conf = (
-        np.ones(n_clips) if confidence is None else np.asarray(confidence, dtype=np.float64)
-    )
-    out_topics = np.full(num_frames, -1, dtype=np.int64)
-    out_conf = np.zeros(num_frames, dtype=np.float64)
-    if n_clips == 0 or num_frames == 0:
-        return out_topics, out_conf
-    starts = ranges[:, 0]
-    frames = np.arange(num_frames)
-    if rule != "majority":
-        idx = frame_clip_index(ranges, num_frames, rule)
-        ok = idx >= 0
-        out_topics[ok] = topics[idx[ok]]
-        out_conf[ok] = conf[idx[ok]]
-        return out_topics, out_conf
-    n_topics = int(topics.max()) + 1
-    lo = np.clip(starts, 0, num_frames)
-    hi = np.clip(ranges[:, 1], 0, num_frames)
-    votes = np.zeros((num_frames + 1, n_topics))
-    sums = np.zeros((num_frames + 1, n_topics))
-    np.add.at(votes, (lo, topics), 1.0)
-    np.add.at(votes, (hi, topics), -1.0)
-    np.add.at(sums, (lo, topics), conf)
-    np.add.at(sums, (hi, topics), -conf)
-    votes = np.rint(np.cumsum(votes, axis=0)[:num_frames])
-    sums = np.cumsum(sums, axis=0)[:num_frames]
-    covered = votes.sum(axis=1) > 0
-    best = np.argmax(votes, axis=1)  # first maximum: ties go to the smallest topic id
-    out_topics[covered] = best[covered]
-    rows = frames[covered]
-    out_conf[covered] = sums[rows, best[covered]] / votes[rows, best[covered]]
-    return out_topics, out_conf
 
 
 def segments(
@@ -382,27 +259,6 @@ def segment_average_precision(
             flags.append(best >= 0)
         per[c] = average_precision(flags, n)
     return _class_mean(per)
-
-
-def forgotten_correct(
-    forgotten_class: int | None, claimed: bool, segment_labels: np.ndarray | None = None
-) -> bool:
-    """FA-Acc outcome of one query video.
-
-    Parameters
-    ----------
-    forgotten_class : int or None
-        Ground-truth forgotten class id; None (or 0) for a full video.
-    claimed : bool
-        Whether the method returned a forgotten segment (False: it claimed "none").
-    segment_labels : (L,) int, optional
-        Ground-truth labels of the returned segment's frames (in the video it came from).
-    """
-    if not forgotten_class:
-        return not claimed
-    if not claimed or segment_labels is None or len(segment_labels) == 0:
-        return False
-    return bool(np.mean(np.asarray(segment_labels) == forgotten_class) > FORGOTTEN_FRACTION)
 
 
 def box_iou(a: Sequence[float], b: Sequence[float]) -> float:

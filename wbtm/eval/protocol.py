@@ -11,16 +11,16 @@ place this module reads recordings, through ``wbtm.data``).
 One run (:func:`evaluate_run`), for a fitted estimator:
 
 1. ``infer`` the training and test corpora; clip topics become frame topics
-   (:func:`wbtm.eval.metrics.frame_predictions`, rule ``spec.frame_rule``);
+   (:func:`wbtm.features.frames.frame_predictions`, rule ``spec.frame_rule``);
 2. map topics to classes on the training split (:mod:`wbtm.eval.mapping`);
 3. Frame-Acc, Seg-Acc and Seg-AP on the test split;
-4. build the :class:`~wbtm.inference.patching.SegmentBank` from the training split, run
+4. build the :class:`~wbtm.detection.bank.SegmentBank` from the training split, run
    Algorithm 1 on the training videos chosen by ``spec.threshold_videos`` (never retrieving from
    the query's own video) and choose the threshold maximising their FA-Acc (-inf, with a
    warning, when there is no such video);
 5. run Algorithm 1 on every test video (full and forgotten): FA-Acc;
 6. for methods with object-topics and test videos with a ground-truth box: locate the object in
-   the query's last colour frame (:func:`wbtm.inference.locate.locate_forgotten`: what appeared
+   the query's last colour frame (:func:`wbtm.detection.locate.locate_forgotten`: what appeared
    in depth since the video's first frames, else superpixels matching crops of the object from
    the query and the retrieved segment); without colour frames the returned box is the object
    box extracted in the query (``box_source="query_box"``). FO-Acc over forgotten test videos
@@ -39,7 +39,7 @@ directory:
     figure to choose settings on), threshold, mapping, seconds to fit and to evaluate.
 ``detections.jsonl``
     one line per (method, seed, test video) at the default K: the
-    :class:`~wbtm.inference.patching.Detection` fields plus ``method``, ``seed``, ``scene``,
+    :class:`~wbtm.detection.detect.Detection` fields plus ``method``, ``seed``, ``scene``,
     ``truth_forgotten_class``, ``truth_box``, ``truth_class_topics`` (how many action-topics the
     training mapping gives the forgotten class: with none, Algorithm 1 has no topic to find
     missing), ``class_name``, ``fa_correct``, ``fo_correct``.
@@ -71,13 +71,21 @@ from typing import Any
 
 import numpy as np
 
+from wbtm.detection.bank import SegmentBank
+from wbtm.detection.calibration import VideoTruth, labelled_threshold, retrieved_labels
+from wbtm.detection.detect import Detection, apply_threshold, detect
+from wbtm.detection.locate import (
+    LocateSpec,
+    appeared_regions,
+    background_depth,
+    locate_forgotten,
+)
 from wbtm.eval.mapping import apply_mapping, fit_mapping
 from wbtm.eval.metrics import (
     clip_confidence,
     forgotten_correct,
     fraction_true,
     frame_accuracy,
-    frame_predictions,
     object_correct,
     segment_accuracy,
     segment_average_precision,
@@ -94,18 +102,10 @@ from wbtm.eval.report import (
 )
 from wbtm.eval.spec import EvalSpec
 from wbtm.features.corpus import Corpus, Document
-from wbtm.inference.locate import LocateSpec, appeared_regions, background_depth, locate_forgotten
-from wbtm.inference.patching import (
-    Detection,
-    SegmentBank,
-    apply_threshold,
-    choose_threshold,
-    detect,
-)
+from wbtm.features.frames import frame_predictions
 from wbtm.models.base import Assignment, Estimator
 
 __all__ = [
-    "VideoTruth",
     "SceneData",
     "FrameReader",
     "EstimatorFactory",
@@ -123,15 +123,6 @@ EstimatorFactory = Callable[[str, int, "int | None", "SceneData"], "Estimator | 
 """``(method, seed, n_action_topics or None for the method's default, scene) -> Estimator``
 (unfitted), or None when the method does not apply to the scene (WBTM on a skeleton-only
 dataset): the method is then left out of that scene's results, with a log line."""
-
-
-@dataclass(frozen=True)
-class VideoTruth:
-    """Forgotten-action ground truth of one video: the forgotten class id (None: a full video)
-    and the related object's box ``(x0, y0, x1, y1)`` in the last colour frame, if known."""
-
-    forgotten_class: int | None = None
-    object_box: tuple[float, float, float, float] | None = None
 
 
 def truth_from_annotations(annotations: Any) -> VideoTruth:
@@ -161,7 +152,7 @@ class SceneData:
     frames : FrameReader or None
         Colour frames of train and test videos; None for skeleton-only data.
     appeared : callable or None
-        ``(video, LocateSpec) ->`` :func:`wbtm.inference.locate.appeared_regions` of the video's
+        ``(video, LocateSpec) ->`` :func:`wbtm.detection.locate.appeared_regions` of the video's
         last frame against its first frames; None without depth frames.
     """
 
@@ -321,35 +312,6 @@ def _picture(scene: SceneData, doc: Document, det: Detection) -> np.ndarray | No
                              caption=f"{doc.name}: class {det.action_class}")
 
 
-def _retrieved_labels(bank: SegmentBank, det: Detection) -> np.ndarray | None:
-    """Ground-truth frame labels of the training segment a detection retrieved."""
-    if det.video is None or det.start is None or det.end is None:
-        return None
-    return bank.frame_labels(det.video, det.start, det.end)
-
-
-def choose_run_threshold(estimator: Estimator, docs: Sequence[Document],
-                         assignments: Sequence[Assignment], bank: SegmentBank,
-                         truth_of: Callable[[str], VideoTruth], mapping: np.ndarray | None,
-                         spec: EvalSpec) -> float | None:
-    """The forget_score threshold maximising FA-Acc of Algorithm 1 on the training videos that
-    ``spec.threshold_videos`` selects (never retrieving from the query's own video); None when
-    no training video qualifies."""
-    scores, oks, forgot = [], [], []
-    for doc, a in zip(docs, assignments, strict=True):
-        truth = truth_of(doc.name)
-        if spec.threshold_videos == "forgotten" and not truth.forgotten_class:
-            continue
-        det = detect(doc, a, estimator, bank, -math.inf, mapping, spec.include_video_ends,
-                     exclude_video=doc.name, frame_rule=spec.frame_rule,
-                     min_run_clips=spec.min_run_clips)
-        scores.append(det.score)
-        oks.append(det.video is not None
-                   and forgotten_correct(truth.forgotten_class, True, _retrieved_labels(bank, det)))
-        forgot.append(bool(truth.forgotten_class))
-    return choose_threshold(scores, oks, forgot) if scores else None
-
-
 def evaluate_run(
     estimator: Estimator,
     scene: SceneData,
@@ -382,8 +344,9 @@ def evaluate_run(
 
     bank = SegmentBank.from_corpus(scene.train, train_a, spec.frame_rule, spec.min_run_clips)
 
-    threshold = choose_run_threshold(estimator, train_docs, train_a, bank, scene.truth_of,
-                                     mapping, spec)
+    threshold = labelled_threshold(estimator, train_docs, train_a, bank, scene.truth_of,
+                                   mapping, spec.threshold_videos, spec.include_video_ends,
+                                   spec.frame_rule, spec.min_run_clips)
     if threshold is None:  # nothing to choose on: claim whenever there is a candidate, say so
         warnings.warn(
             f"scene {scene.name!r}: no training video for the forget_score threshold "
@@ -400,7 +363,7 @@ def evaluate_run(
                    frame_rule=spec.frame_rule, min_run_clips=spec.min_run_clips),
             threshold,
         )
-        seg_labels = _retrieved_labels(bank, det) if det.forgotten else None
+        seg_labels = retrieved_labels(bank, det) if det.forgotten else None
         fa_ok = forgotten_correct(truth.forgotten_class, det.forgotten, seg_labels)
         fa.append(fa_ok)
         fo_ok = None

@@ -4,16 +4,16 @@ The thresholds the paper fixes are constants, not settings: segment IoU > 0.4
 (:data:`wbtm.eval.metrics.SEGMENT_IOU`), a returned forgotten segment more than 50% the
 forgotten action (:data:`~wbtm.eval.metrics.FORGOTTEN_FRACTION`), box IoU > 0.4
 (:data:`~wbtm.eval.metrics.BOX_IOU`), the top three tuples
-(:data:`wbtm.inference.patching.TOP_TUPLES`) and 20% windows
-(:data:`~wbtm.inference.patching.WINDOW_FRACTION`). This module holds settings only.
+(:data:`wbtm.detection.detect.TOP_TUPLES`) and 20% windows
+(:data:`~wbtm.detection.score.WINDOW_FRACTION`). This module holds settings only.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from wbtm.eval.metrics import FRAME_RULES
-from wbtm.inference.locate import LocateSpec
+from wbtm.detection.locate import LocateSpec
+from wbtm.features.frames import FRAME_RULES
 
 __all__ = ["EvalSpec", "METHODS", "THRESHOLD_VIDEOS", "validate_eval_spec"]
 
@@ -32,7 +32,7 @@ class EvalSpec:
     seeds : tuple of int
         One training run per seed, per method and scene; results report mean and std.
     frame_rule : {"start", "centre", "majority"}
-        How clip topics become frame topics (:func:`wbtm.eval.metrics.frame_predictions`); also
+        How clip topics become frame topics (:func:`wbtm.features.frames.frame_predictions`); also
         which frames a retrieved segment covers ("majority" uses "start" there). Default
         "centre": a clip describes the frames around its centre, which is also the timestamp
         ``wbtm.features`` gives it ("start" would shift every topic by half a clip, 10 frames).
@@ -43,7 +43,7 @@ class EvalSpec:
         Also try inserting the forgotten action before the first / after the last segment.
     min_run_clips : int
         The detector first merges runs of fewer clips into a neighbour
-        (:func:`wbtm.inference.patching.smooth_runs`); 1 (the paper): never. Segmentation
+        (:func:`wbtm.detection.segments.smooth_runs`); 1 (the paper): never. Segmentation
         scores always use the raw assignments.
     n_action_topics_sweep : tuple of int
         Numbers of action-topics for the metric-vs-K plots (the paper's Figs. 6-7); empty: no

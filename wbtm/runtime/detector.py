@@ -20,8 +20,8 @@ What happens when (Algorithm 1 of the paper, online):
     the skeleton features are normalised over the whole activity (they need the activity's mean
     spine direction and median body size, as in training, so they cannot be finished earlier),
     clips are cut, words are the dictionaries' nearest centres, then ``estimator.infer``,
-    :func:`wbtm.inference.patching.detect` with the training :class:`SegmentBank` and the
-    threshold, and :func:`wbtm.inference.locate.locate_forgotten` on the last colour and depth
+    :func:`wbtm.detection.detect.detect` with the training :class:`SegmentBank` and the
+    threshold, and :func:`wbtm.detection.locate.locate_forgotten` on the last colour and depth
     frames.
 
 The threshold and the topic-to-class mapping are chosen as ``wbtm.eval.protocol`` chooses them
@@ -57,17 +57,18 @@ import numpy as np
 
 from wbtm.data.camera import KinectCamera
 from wbtm.data.skeleton import BONES
+from wbtm.detection.bank import SegmentBank
+from wbtm.detection.calibration import VideoTruth, labelled_threshold
+from wbtm.detection.detect import Detection, detect
+from wbtm.detection.locate import appeared_regions, background_depth, locate_forgotten
 from wbtm.eval.mapping import fit_mapping
-from wbtm.eval.metrics import frame_predictions
-from wbtm.eval.protocol import VideoTruth, choose_run_threshold
 from wbtm.eval.spec import EvalSpec
 from wbtm.features.corpus import Corpus, Document
 from wbtm.features.dictionary import Dictionary
+from wbtm.features.frames import frame_predictions
 from wbtm.features.objects import ObjectTracker
 from wbtm.features.pipeline import VideoFeatures, document_from_features
 from wbtm.features.spec import FeaturesSpec
-from wbtm.inference.locate import appeared_regions, background_depth, locate_forgotten
-from wbtm.inference.patching import Detection, SegmentBank, detect
 from wbtm.models.base import Assignment, Estimator
 from wbtm.runtime.sources import Frame
 from wbtm.runtime.watch import Reminder
@@ -127,9 +128,11 @@ def calibrate(estimator: Estimator, train: Corpus, assignments: Sequence[Assignm
         mapping = fit_mapping(frames, [d.labels for d in train.documents], k)
     if threshold is not None:
         return Calibration(float(threshold), _tuple(mapping), 0)
-    chosen = choose_run_threshold(estimator, train.documents,
-                                  [by_name[d.name] for d in train.documents], bank,
-                                  lambda name: truth.get(name, VideoTruth()), mapping, spec)
+    chosen = labelled_threshold(estimator, train.documents,
+                                [by_name[d.name] for d in train.documents], bank,
+                                lambda name: truth.get(name, VideoTruth()), mapping,
+                                spec.threshold_videos, spec.include_video_ends, spec.frame_rule,
+                                spec.min_run_clips)
     if chosen is None:
         warnings.warn("ModelDetector: no training video with a forgotten action to choose the "
                       "forget_score threshold on (give data_root= or threshold=); using -inf",
@@ -379,7 +382,7 @@ class ModelDetector:
         """Algorithm 1 on the activity fed since the last reset: a :class:`Reminder` with the
         object's box in the last colour frame's pixels, or None (no forgotten action claimed,
         or no box to point at unless ``remind_without_box``). :attr:`last_detection` keeps
-        the full :class:`~wbtm.inference.patching.Detection`."""
+        the full :class:`~wbtm.detection.detect.Detection`."""
         self.last_detection = None
         if not self._bodies:
             return None

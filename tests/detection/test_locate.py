@@ -3,8 +3,7 @@
 import numpy as np
 import pytest
 
-from wbtm.eval.metrics import box_iou
-from wbtm.inference.locate import (
+from wbtm.detection.locate import (
     LocateSpec,
     appeared_regions,
     background_depth,
@@ -13,6 +12,7 @@ from wbtm.inference.locate import (
     mean_lab,
     superpixels,
 )
+from wbtm.eval.metrics import box_iou
 
 RED, BLUE = (200, 30, 30), (30, 40, 200)
 TRUTH = (60, 40, 100, 80)  # the red object, x0 y0 x1 y1

@@ -9,22 +9,12 @@ import math
 import numpy as np
 import pytest
 
+from wbtm.detection.bank import BankSegment, SegmentBank
+from wbtm.detection.calibration import choose_threshold
+from wbtm.detection.detect import apply_threshold, detect, query_object_box
+from wbtm.detection.score import forget_score, mean_distance, windows
+from wbtm.detection.segments import Boundary, clip_segments, segmentation_points, smooth_runs
 from wbtm.features.corpus import Corpus, Document
-from wbtm.inference.patching import (
-    BankSegment,
-    Boundary,
-    SegmentBank,
-    apply_threshold,
-    choose_threshold,
-    clip_segments,
-    detect,
-    forget_score,
-    mean_distance,
-    query_object_box,
-    segmentation_points,
-    smooth_runs,
-    windows,
-)
 from wbtm.models.base import Assignment, Candidate
 
 # Six 3-frame clips at step 1 over T = 8 frames: clip i covers [i, i+3).
