@@ -12,6 +12,7 @@ defaults:
   - model@models.wbtm: wbtm
   - train: default
   - eval: default
+  - detect: default
   - optional experiment: null
   - _self_
 cache_dir: ""

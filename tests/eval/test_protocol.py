@@ -14,6 +14,7 @@ import pytest
 
 from wbtm.detection.calibration import VideoTruth
 from wbtm.detection.locate import LocateSpec
+from wbtm.detection.spec import DetectSpec
 from wbtm.eval.protocol import SceneData, evaluate_run, run_protocol
 from wbtm.eval.report import aggregate
 from wbtm.eval.spec import EvalSpec
@@ -86,6 +87,8 @@ class OneTopic(PlantedTopics):
 
 
 SPEC = EvalSpec(methods=("wbtm",), seeds=(0,))
+PAPER = DetectSpec(ranking="paper", claim_score="forget_score", calibration="labelled")
+"""Algorithm 1 as the paper has it: the estimator's Eq. 3, forget_score, labelled threshold."""
 
 
 def test_planted_topics_score_perfectly():
@@ -95,7 +98,7 @@ def test_planted_topics_score_perfectly():
     # training videos) are 100% class 2 -> right. Every forget_score is 0 (one-hot features:
     # all distances 10*sqrt(2)), the training threshold is that lowest score, 0, so the test
     # videos claim. No colour frames: the box is the query's book box -> FO-Acc 1.
-    r = evaluate_run(PlantedTopics(), make_scene(), SPEC, "wbtm", 0)
+    r = evaluate_run(PlantedTopics(), make_scene(), SPEC, PAPER, "wbtm", 0)
     np.testing.assert_array_equal(r.topic_classes, [1, 2, 3])
     assert r.train_frame_acc == 1.0
     assert r.metrics == pytest.approx(
@@ -112,9 +115,10 @@ def test_planted_topics_score_perfectly():
 
 
 def test_topic_permutation_changes_nothing():
-    perm = evaluate_run(PlantedTopics(permutation=(2, 0, 1)), make_scene(), SPEC)
+    perm = evaluate_run(PlantedTopics(permutation=(2, 0, 1)), make_scene(), SPEC, PAPER)
     np.testing.assert_array_equal(perm.topic_classes, [2, 3, 1])
-    assert perm.metrics == pytest.approx(evaluate_run(PlantedTopics(), make_scene(), SPEC).metrics)
+    plain = evaluate_run(PlantedTopics(), make_scene(), SPEC, PAPER)
+    assert perm.metrics == pytest.approx(plain.metrics)
 
 
 def test_one_topic_hand_worked():
@@ -126,7 +130,7 @@ def test_one_topic_hand_worked():
     # 1/2), forgot1 (TP, 2/3) over 3 GT -> (1/2 + 2/3)/3 = 7/18; mean (7/18 + 0 + 0)/3 = 7/54.
     # FA: one segment, no segmentation point -> "none" everywhere: only the full video is
     # right -> 1/3. FO: nothing claimed -> 0 of 2.
-    r = evaluate_run(OneTopic(), make_scene(), SPEC)
+    r = evaluate_run(OneTopic(), make_scene(), SPEC, PAPER)
     assert r.metrics == pytest.approx({"seg_acc": 2 / 9, "seg_ap": 7 / 54, "frame_acc": 1 / 3,
                                        "fa_acc": 1 / 3, "fo_acc": 0.0})
     assert math.isinf(r.threshold)  # no training video had a candidate
@@ -139,7 +143,7 @@ def test_one_topic_hand_worked():
 
 
 def test_no_objects_gives_null_fo_acc():
-    r = evaluate_run(PlantedTopics(objects=False), make_scene(), SPEC)
+    r = evaluate_run(PlantedTopics(objects=False), make_scene(), SPEC, PAPER)
     assert r.metrics["fo_acc"] is None and r.metrics["fa_acc"] == 1.0
 
 
@@ -152,7 +156,7 @@ def red_book_frames(video, frame):
 
 
 def test_locates_with_superpixels_when_frames_exist():
-    r = evaluate_run(PlantedTopics(), make_scene(red_book_frames), SPEC, n_pictures=1)
+    r = evaluate_run(PlantedTopics(), make_scene(red_book_frames), SPEC, PAPER, n_pictures=1)
     d = {x["query"]: x for x in r.detections}["test_forgot1"]
     assert d["box_source"] == "superpixels" and d["fo_correct"]
     assert r.metrics["fo_acc"] == 1.0
@@ -165,13 +169,13 @@ def test_what_appeared_in_depth_comes_before_superpixels():
     test video, elsewhere in the other); ``locate.change`` false restores the paper's rule."""
     regions = {"test_forgot0": [(BOOK, 50)], "test_forgot1": [((40.0, 40.0, 60.0, 60.0), 80)]}
     scene = replace(make_scene(red_book_frames), appeared=lambda video, spec: regions[video])
-    r = evaluate_run(PlantedTopics(), scene, SPEC, n_pictures=0)
+    r = evaluate_run(PlantedTopics(), scene, SPEC, PAPER, n_pictures=0)
     d = {x["query"]: x for x in r.detections}
     assert d["test_forgot0"]["box_source"] == "depth_change" and d["test_forgot0"]["fo_correct"]
     assert d["test_forgot1"]["object_box"] == [40.0, 40.0, 60.0, 60.0]
     assert not d["test_forgot1"]["fo_correct"] and r.metrics["fo_acc"] == 0.5
-    paper = replace(SPEC, locate=LocateSpec(change=False))
-    r = evaluate_run(PlantedTopics(), scene, paper, n_pictures=0)
+    paper = replace(PAPER, locate=LocateSpec(change=False))
+    r = evaluate_run(PlantedTopics(), scene, SPEC, paper, n_pictures=0)
     assert {x["box_source"] for x in r.detections if x["object_box"]} == {"superpixels"}
     assert r.metrics["fo_acc"] == 1.0
 
@@ -183,7 +187,7 @@ def test_missing_labels_are_reported():
                    frame_features=doc.frame_features)
     scene = SceneData("office", scene.train, Corpus((bad,), 3), scene.truth)
     with pytest.raises(ValueError, match="test_full.*labels"):
-        evaluate_run(PlantedTopics(), scene, SPEC)
+        evaluate_run(PlantedTopics(), scene, SPEC, PAPER)
 
 
 def test_run_protocol_writes_the_run_directory(tmp_path):
@@ -198,12 +202,13 @@ def test_run_protocol_writes_the_run_directory(tmp_path):
     # A method the factory declines (None) is left out with a log line.
     skipped = []
     run_protocol([make_scene()], lambda *a: None, EvalSpec(methods=("wbtm",), seeds=(0,)),
-                 tmp_path / "none", skipped.append)
+                 PAPER, tmp_path / "none", skipped.append)
     assert skipped == ["office wbtm: not applicable to this scene, skipped"]
     assert json.loads((tmp_path / "none" / "results.json").read_text()) == {}
 
     logged = []
-    results = run_protocol([make_scene(red_book_frames)], factory, spec, tmp_path, logged.append)
+    results = run_protocol([make_scene(red_book_frames)], factory, spec, PAPER, tmp_path,
+                           logged.append)
     on_disk = json.loads((tmp_path / "results.json").read_text())
     assert on_disk == json.loads(json.dumps(results))
     w = on_disk["wbtm"]["office"]

@@ -65,7 +65,8 @@ def test_forward_normaliser_and_filter_match_brute_force(eps):
     log_emit, log_pi = _random_chain_problem(rng, V, C, K)
     lengths = torch.tensor([5, 3, 1])
     mask = torch.arange(C)[None] < lengths[:, None]
-    la, log_z = chain.forward(log_emit, log_pi, torch.tensor(eps, dtype=torch.float64), mask)
+    alpha, log_z = chain.forward(log_emit, log_pi, torch.tensor(eps, dtype=torch.float64), mask)
+    la = alpha.log()
     for v in range(V):
         L = int(lengths[v])
         total, last = [], np.zeros(K)
@@ -80,6 +81,33 @@ def test_forward_normaliser_and_filter_match_brute_force(eps):
     if eps == 1.0:  # independent clips: each filter row is the clip's own conditional
         ind = torch.log_softmax(log_emit + log_pi[:, None], -1)
         np.testing.assert_allclose(la[0].numpy(), ind[0].numpy(), atol=1e-12)
+
+
+def test_forward_falls_back_to_log_space_when_the_scaled_filter_underflows(monkeypatch):
+    """Emissions and a prior so extreme that the scaled filter's normaliser underflows: the
+    video (and only it) is filtered in log space and still matches brute force."""
+    calls = []
+    log_forward = chain._forward_log
+    monkeypatch.setattr(chain, "_forward_log",
+                        lambda e, *a: calls.append(e.shape[0]) or log_forward(e, *a))
+    log_pi = torch.tensor([[0.0, -700.0], [math.log(0.5), math.log(0.5)]], dtype=torch.float64)
+    log_emit = torch.tensor([[[0.0, -900.0], [-1000.0, 0.0], [-5.0, 0.0]]] * 2,
+                            dtype=torch.float64)
+    mask = torch.ones(2, 3, dtype=torch.bool)
+    eps = 0.01
+    alpha, log_z = chain.forward(log_emit, log_pi, torch.tensor(eps, dtype=torch.float64), mask)
+    for v in range(2):
+        lps, last = [], np.full(2, -np.inf)
+        for z in itertools.product(range(2), repeat=3):
+            lp = _brute_chain_logp(z, log_pi[v], eps) + sum(float(log_emit[v, n, z[n]])
+                                                             for n in range(3))
+            lps.append(lp)
+            last[z[-1]] = np.logaddexp(last[z[-1]], lp)
+        assert float(log_z[v]) == pytest.approx(np.logaddexp.reduce(lps), rel=1e-12)
+        np.testing.assert_allclose(alpha[v, 2].numpy(), np.exp(last - np.logaddexp.reduce(last)),
+                                   atol=1e-12)
+    assert torch.isfinite(log_z).all()
+    assert calls == [1]
 
 
 def _enumerated(log_emit, log_pi, eps, L, extra=None):
@@ -107,14 +135,13 @@ def test_backward_sampling_matches_enumerated_posterior(wrong):
     pi = log_pi.expand(V, K).clone()
     mask = torch.arange(4)[None] < L[:, None]
     e = torch.tensor(eps, dtype=torch.float64)
-    la, _ = chain.forward(emit, pi, e, mask)
+    alpha, _ = chain.forward(emit, pi, e, mask)
     g = torch.Generator().manual_seed(2)
-    u = torch.rand(V, 4, dtype=torch.float64, generator=g)
+    u = torch.rand(V, 4, 2, dtype=torch.float64, generator=g)
     if wrong:  # sampling each clip from its filter alone ignores the chain's coupling
-        z = torch.stack([chain._inverse_cdf(la[:, n].exp(), u[:, n]) for n in range(4)], 1)
-        z = z * mask
+        z = chain.backward_sample(alpha, pi, torch.tensor(1.0, dtype=torch.float64), L, u)
     else:
-        z = chain.backward_sample(la, pi, e, L, u)
+        z = chain.backward_sample(alpha, pi, e, L, u)
     z = z.numpy()
     for length, rows in ((4, z[0::2]), (2, z[1::2])):
         keys, probs = _enumerated(log_emit[0], log_pi[0], eps, length)

@@ -120,15 +120,19 @@ def test_running_scan_equals_naive_scan():
     assert not torch.equal(a, state.z1)
 
 
-def test_pair_statistics_and_time_loglik_match_brute_force():
+@pytest.mark.parametrize("runs", [False, True])
+def test_pair_statistics_and_time_loglik_match_brute_force(runs):
     rng = np.random.default_rng(8)
     hyper = tiny_hyper(K=3)
-    corpus = tiny_corpus(rng, [6, 4])
+    corpus = tiny_corpus(rng, [9, 4, 1])
     batch = batch_of(corpus, hyper)
     state = random_state(rng, hyper, batch)
+    if runs:  # long runs of one topic, as the sticky chain makes them
+        z1 = [[2, 2, 2, 0, 0, 2, 1, 1, 1], [1, 1, 1, 1, 0, 0, 0, 0, 0], [0] * 9]
+        state = state.replace(z1=torch.tensor(z1) * batch.mask)
     stats = tm.pair_statistics(batch.times, state.z1, batch.mask, 3)
     ll = tm.time_loglik(stats, state.time, True)
-    for d in range(2):
+    for d in range(3):
         C = int(batch.n_clips[d])
         t = batch.times[d].tolist()
         z = state.z1[d].tolist()

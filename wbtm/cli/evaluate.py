@@ -33,6 +33,7 @@ class EvalApp:
     models: Any = None
     train: Any = None
     eval: Any = None
+    detect: Any = None
     cache_dir: str = ""
     n_action_topics: int | None = None
     n_object_topics: int | None = None
@@ -101,6 +102,7 @@ def main(cfg) -> int:
     from wbtm.config import ConfigError, to_spec
     from wbtm.data import open_dataset
     from wbtm.data.spec import DataSpec
+    from wbtm.detection.spec import DetectSpec
     from wbtm.eval.protocol import run_protocol, scene_data
     from wbtm.eval.spec import EvalSpec
     from wbtm.features.pipeline import build_corpus
@@ -108,6 +110,7 @@ def main(cfg) -> int:
     from wbtm.models.registry import model_spec, train_spec
 
     spec = to_spec(cfg.eval, EvalSpec, "eval")
+    detect_spec = to_spec(cfg.detect, DetectSpec, "detect")
     features = to_spec(cfg.features, FeaturesSpec, "features")
     train = train_spec(cfg.train)
     models = {}
@@ -130,6 +133,6 @@ def main(cfg) -> int:
         corpus, _ = build_corpus(dataset, name, features, cache_dir=cache)
         scenes.append(scene_data(dataset, name, corpus))
     results = run_protocol(scenes, make_factory(models, train, cfg.n_object_topics), spec,
-                           output_dir(), print)
+                           detect_spec, output_dir(), print)
     print((output_dir() / "table.md").read_text())
     return 0 if results else 1

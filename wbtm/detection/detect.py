@@ -1,20 +1,21 @@
 """Forgotten-action detection, the model-agnostic steps of Algorithm 1 (steps 2-7 and 11).
 
-Given a query document, its topic assignment and a fitted estimator: merge clips into segments
+Given a query document and its topic assignment: merge clips into segments
 (:mod:`wbtm.detection.segments`), find the segmentation points T_s, claim "none" when every
-action-topic is present, ask the estimator for the ranked (missing action-topic, object-topic,
-segmentation point) tuples (Eq. 3, computed by the model itself), take the top three, gather
-the training segments with those topics from a :class:`~wbtm.detection.bank.SegmentBank`, keep
-the one with the highest :func:`~wbtm.detection.score.forget_score`, and claim "none" when that
-is below a threshold chosen on training videos (:mod:`wbtm.detection.calibration`).
+action-topic is present, rank the (missing action-topic, object-topic, segmentation point)
+tuples (by what the training videos showed, :mod:`wbtm.detection.ranking`, or by the
+estimator's Eq. 3, the paper), take the best ``top_tuples``, gather the training segments with
+those topics from a :class:`~wbtm.detection.bank.SegmentBank`, keep the one with the highest
+:func:`~wbtm.detection.score.forget_score`, and claim "none" when the claim score is below a
+threshold chosen on training videos (:mod:`wbtm.detection.calibration`).
 
 Decisions the paper leaves open, fixed here (docs/design.md, *Eq. 3 and the forgotten-action
 ranking*):
 
-* The top three tuples are taken among missing action-topics that have at least one training
+* The best tuples are taken among missing action-topics that have at least one training
   segment (outside ``exclude_video``): a topic with nothing to retrieve cannot be shown as the
   forgotten action, and letting it take a place would hide the retrievable ones.
-* The threshold: a video claims a forgotten action when its best score is >= the threshold.
+* The threshold: a video claims a forgotten action when its claim score is >= the threshold.
 
 This module reads no images and no files, and never looks inside a model: locating the object
 in the current frame (steps 8-10) is :mod:`wbtm.detection.locate`, called by whoever holds the
@@ -31,16 +32,19 @@ from dataclasses import asdict, dataclass, replace
 import numpy as np
 
 from wbtm.detection.bank import SegmentBank, finite_box, object_clips
+from wbtm.detection.ranking import (
+    Structure,
+    presence_probability,
+    present_topics,
+    rank_candidates,
+)
 from wbtm.detection.score import forget_score
 from wbtm.detection.segments import clip_segments, segmentation_points, smoothed
+from wbtm.detection.spec import DetectSpec
 from wbtm.features.corpus import Document
 from wbtm.models.base import Assignment, Estimator
 
-__all__ = ["TOP_TUPLES", "Detection", "query_object_box", "detect", "apply_threshold"]
-
-TOP_TUPLES = 3
-"""Algorithm 1, step 5: the top three (action-topic, object-topic, point) tuples."""
-
+__all__ = ["Detection", "query_object_box", "detect", "apply_threshold"]
 
 @dataclass(frozen=True)
 class Detection:
@@ -50,10 +54,13 @@ class Detection:
     ``"all_topics_present"``, ``"no_segmentation_point"``, ``"no_candidates"`` or
     ``"below_threshold"``. The candidate fields (topics, class, retrieved segment, point, score,
     boxes) describe the best candidate whenever there was one, claimed or not, so that a
-    threshold can be chosen afterwards (:func:`apply_threshold`). ``object_box`` is filled by the
-    caller from :func:`wbtm.detection.locate.locate_forgotten` (``box_source`` says how:
-    ``"depth_change"``, ``"superpixels"``, or ``"query_box"`` when no colour frame was
-    available).
+    threshold can be chosen afterwards (:func:`apply_threshold`). ``score`` is the claim score
+    (``DetectSpec.claim_score``: log of ``expectation``, the presence probability of the chosen
+    topic, or ``forget_score``); ``missing_topics`` and ``top_topics`` (the action-topics of the
+    ranked tuples forget_score chose among, best first) say what the ranking saw.
+    ``object_box`` is filled by the caller from :func:`wbtm.detection.locate.locate_forgotten`
+    (``box_source`` says how: ``"depth_change"``, ``"superpixels"``, or ``"query_box"`` when no
+    colour frame was available).
     """
 
     query: str
@@ -70,6 +77,10 @@ class Detection:
     boundary_frame: int | None = None
     score: float | None = None
     threshold: float | None = None
+    forget_score: float | None = None
+    expectation: float | None = None
+    missing_topics: tuple[int, ...] = ()
+    top_topics: tuple[int, ...] = ()
     query_box: tuple[float, float, float, float] | None = None
     query_box_frame: int | None = None
     reference_box: tuple[float, float, float, float] | None = None
@@ -83,6 +94,8 @@ class Detection:
         for key, value in d.items():
             if isinstance(value, float) and not math.isfinite(value):
                 d[key] = None
+            elif isinstance(value, tuple) and key.endswith("_topics"):
+                d[key] = [int(v) for v in value]
             elif isinstance(value, tuple):
                 d[key] = [float(v) for v in value]
         return d
@@ -119,71 +132,74 @@ def _query_object(
 def detect(
     document: Document,
     assignment: Assignment,
-    estimator: Estimator,
     bank: SegmentBank,
+    spec: DetectSpec,
+    structure: Structure | None = None,
+    estimator: Estimator | None = None,
     threshold: float = -math.inf,
     topic_classes: np.ndarray | None = None,
-    include_video_ends: bool = False,
     exclude_video: str | None = None,
-    frame_rule: str = "centre",
-    min_run_clips: int = 1,
 ) -> Detection:
     """Algorithm 1, steps 2-7 and 11, for one query document.
 
     Parameters
     ----------
     document, assignment
-        The query and its topics (step 1, done by the caller with ``estimator.infer``).
-    estimator
-        Supplies ``n_action_topics`` and the ranked candidates (Eq. 3).
+        The query and its topics (step 1, done by the caller with ``estimator.infer``, or the
+        oracle's :func:`~wbtm.detection.segments.label_assignment`).
     bank
         Training segments.
+    spec
+        Ranking, claim score, run smoothing, frame rule, video ends.
+    structure
+        What the training videos showed (``spec.ranking="structure"``, and the presence
+        probabilities of every detection when given).
+    estimator
+        Supplies the paper's Eq. 3 candidates (``spec.ranking="paper"``).
     threshold
-        Claim "none" when the best forget_score is below it (-inf: never).
+        Claim "none" when the claim score is below it (-inf: never).
     topic_classes : (K,) int, optional
         Cluster-to-class mapping, for ``action_class``.
-    include_video_ends
-        Also consider inserting before the first and after the last segment.
     exclude_video
         Never retrieve segments of this video (pass the query's name for training queries).
-    frame_rule
-        Which frames a run of clips covers (as the bank was built with).
-    min_run_clips
-        Merge runs shorter than this before anything else (:func:`smooth_runs`; 1: never). The
-        estimator then sees the smoothed assignment.
     """
     if document.frame_features is None:
         raise ValueError(
             f"detect: document {document.name!r} has no frame_features; forget_score needs them"
         )
-    assignment = smoothed(assignment, min_run_clips)
-    segs = clip_segments(document, assignment, frame_rule)
-    n_topics = int(estimator.n_action_topics)
+    if spec.ranking == "structure" and structure is None:
+        raise ValueError("detect: ranking 'structure' needs a Structure (learn_structure)")
+    if spec.ranking == "paper" and estimator is None:
+        raise ValueError("detect: ranking 'paper' needs the estimator (its Eq. 3)")
+    assignment = smoothed(assignment, spec.min_run_clips)
+    segs = clip_segments(document, assignment, spec.frame_rule)
+    n_topics = int(structure.n_topics if structure is not None else estimator.n_action_topics)
     present = {int(k) for k in np.unique(assignment.action_topics)}
-    if present >= set(range(n_topics)):
+    missing = tuple(k for k in range(n_topics) if k not in present)
+    if not missing:
         return Detection(document.name, False, "all_topics_present", threshold=threshold)
-    points = segmentation_points(document, segs, include_video_ends)
+    points = segmentation_points(document, segs, spec.include_video_ends)
     if not points:
-        return Detection(document.name, False, "no_segmentation_point", threshold=threshold)
-    times = np.array([b.time for b in points])
+        return Detection(document.name, False, "no_segmentation_point", threshold=threshold,
+                         missing_topics=missing)
     # a topic with no training segment has nothing to retrieve (step 5): it cannot be the
-    # forgotten action, so it must not take one of the top three places
-    retrievable = {
-        k for k in range(n_topics) if k not in present and bank.candidates(k, None, exclude_video)
-    }
-    ranked = [
-        c
-        for c in estimator.forgotten_candidates(document, assignment, times)
-        if c.action_topic in retrievable and 0 <= c.boundary < len(points)
-    ]
-    ranked.sort(key=lambda c: -c.log_score)  # stable: the estimator's order breaks ties
+    # forgotten action, so it must not take one of the top places
+    retrievable = {k for k in missing if bank.candidates(k, None, exclude_video)}
+    if spec.ranking == "structure":
+        ranked = rank_candidates(structure, assignment, segs, points, spec.time_weight,
+                                 allowed=retrievable)
+    else:
+        times = np.array([b.time for b in points])
+        ranked = [c for c in estimator.forgotten_candidates(document, assignment, times)
+                  if c.action_topic in retrievable and 0 <= c.boundary < len(points)]
+        ranked.sort(key=lambda c: -c.log_score)  # stable: the estimator's order breaks ties
     top, seen = [], set()
     for c in ranked:
         key = (c.action_topic, c.object_topic, c.boundary)
         if key not in seen:
             seen.add(key)
             top.append(c)
-        if len(top) == TOP_TUPLES:
+        if len(top) == spec.top_tuples:
             break
     feats = np.asarray(document.frame_features)
     best = None
@@ -195,12 +211,21 @@ def detect(
             seg_feats = bank.features(s)
             if seg_feats.shape[0] == 0:
                 continue
-            score = forget_score(seg_feats, before, after)
-            if best is None or score > best[0]:
-                best = (score, c, s)
+            fs = forget_score(seg_feats, before, after)
+            if best is None or fs > best[0]:
+                best = (fs, c, s)
+    top_topics = tuple(dict.fromkeys(c.action_topic for c in top))
     if best is None:
-        return Detection(document.name, False, "no_candidates", threshold=threshold)
-    score, c, s = best
+        return Detection(document.name, False, "no_candidates", threshold=threshold,
+                         missing_topics=missing, top_topics=top_topics)
+    fs, c, s = best
+    expectation = None
+    if structure is not None:
+        p = presence_probability(structure, present_topics(assignment.action_topics,
+                                                           n_topics, 1))
+        expectation = float(p[c.action_topic])
+    score = (fs if spec.claim_score == "forget_score"
+             else math.log(max(expectation, 1e-300)))
     b = points[c.boundary]
     claimed = score >= threshold
     qbox, qframe = _query_object(document, assignment, c.object_topic)
@@ -219,6 +244,10 @@ def detect(
         boundary_frame=b.frame,
         score=score,
         threshold=threshold,
+        forget_score=fs,
+        expectation=expectation,
+        missing_topics=missing,
+        top_topics=top_topics,
         query_box=qbox,
         query_box_frame=qframe,
         reference_box=s.box,

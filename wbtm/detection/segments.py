@@ -29,7 +29,7 @@ from wbtm.features.frames import frame_clip_index
 from wbtm.models.base import Assignment
 
 __all__ = ["QuerySegment", "Boundary", "smooth_runs", "smoothed", "clip_segments",
-           "segmentation_points"]
+           "segmentation_points", "label_assignment"]
 
 
 @dataclass(frozen=True)
@@ -137,3 +137,20 @@ def segmentation_points(
     if include_video_ends and segs:
         out.append(Boundary((float(t[-1]) + 1.0) / 2, segs[-1].end, len(segs) - 1, None))
     return out
+
+
+def label_assignment(document: Document, n_topics: int) -> Assignment:
+    """Oracle segments: the assignment whose topic of each clip is the ground-truth class of
+    the clip's centre frame (class 0, no action, is a topic too), one-hot probabilities and no
+    object-topics; ``n_topics`` must exceed every class id."""
+    if document.labels is None:
+        raise ValueError(f"document {document.name!r}: oracle segments need per-frame labels")
+    ranges = _require_ranges(document)
+    labels = np.asarray(document.labels, dtype=np.int64)
+    centre = np.clip((ranges[:, 0] + ranges[:, 1] - 1) // 2, 0, labels.size - 1)
+    topics = labels[centre]
+    if topics.size and (topics.min() < 0 or topics.max() >= n_topics):
+        raise ValueError(f"document {document.name!r}: class ids up to {int(topics.max())} but "
+                         f"n_topics {n_topics}")
+    return Assignment(name=document.name, action_topics=topics,
+                      action_probs=np.eye(n_topics)[topics])

@@ -1,7 +1,8 @@
 """Benchmarks of the evaluation and detection code (wired into ``wbtm-bench`` by the CLI).
 
-Sizes follow the real data (NOTES 4, 6): a test split of 133 videos of about 900 frames, clips
-of 20 frames at step 1, a training bank of 129 videos. Inputs are synthetic and seeded; nothing
+Sizes follow the real data (docs/data-format.md): a test split of 133 videos of about 900
+frames, clips of 20 frames at step 1, a training bank of 129 videos. Inputs are synthetic and
+seeded; nothing
 is read from disk. ``benchmark(quick=True)`` finishes in well under 20 s.
 """
 
@@ -9,13 +10,16 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
+from dataclasses import replace
 
 import numpy as np
 
 from wbtm.detection.bank import BankSegment, SegmentBank
 from wbtm.detection.detect import detect
 from wbtm.detection.locate import LocateSpec, locate_object
+from wbtm.detection.ranking import learn_structure
 from wbtm.detection.score import forget_score
+from wbtm.detection.spec import DetectSpec
 from wbtm.eval.metrics import (
     frame_accuracy,
     segment_accuracy,
@@ -111,9 +115,24 @@ def benchmark(quick: bool = False) -> list[dict]:
                      frame_features=rng.normal(size=(t, feats_dim)).astype(np.float32))
     assign = Assignment("q", q_topics, np.eye(k)[q_topics])
     est = _BenchEstimator(k, 4)
-    sec = _best_time(lambda: detect(query, assign, est, bank), repeat)
-    rows.append({"name": "detection.detect", "value": 1e3 * sec, "unit": "ms",
-                 "note": f"one query, bank of {len(bank_segs)} segments, top-3 tuples"})
+    paper = DetectSpec(ranking="paper", claim_score="forget_score")
+    sec = _best_time(lambda: detect(query, assign, bank, paper, estimator=est), repeat)
+    rows.append({"name": "detection.detect_paper", "value": 1e3 * sec, "unit": "ms",
+                 "note": f"one query, Eq. 3 ranking, bank of {len(bank_segs)} segments, top-3 "
+                         "tuples"})
+    train_docs, train_assigns = [], []
+    for i in range(n_bank):
+        z = np.repeat(rng.permutation(k)[:6], starts.size // 6 + 1)[: starts.size]
+        train_docs.append(replace(query, name=f"v{i}"))
+        train_assigns.append(Assignment(f"v{i}", z, np.eye(k)[z]))
+    t0 = time.perf_counter()
+    structure = learn_structure(train_docs, train_assigns, k)
+    t_learn = time.perf_counter() - t0
+    spec = DetectSpec()
+    sec = _best_time(lambda: detect(query, assign, bank, spec, structure), repeat)
+    rows.append({"name": "detection.detect_structure", "value": 1e3 * sec, "unit": "ms",
+                 "note": f"one query, ranking learned from {n_bank} training videos (learning "
+                         f"it: {1e3 * t_learn:.0f} ms), same bank"})
 
     h, w = 1080, 1920
     img = np.clip(rng.normal(120, 8, (h, w, 3)), 0, 255).astype(np.uint8)

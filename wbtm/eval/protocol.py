@@ -63,7 +63,6 @@ from __future__ import annotations
 import json
 import math
 import time
-import warnings
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -71,14 +70,22 @@ from typing import Any
 
 import numpy as np
 
-from wbtm.detection.bank import SegmentBank
-from wbtm.detection.calibration import VideoTruth, labelled_threshold, retrieved_labels
-from wbtm.detection.detect import Detection, apply_threshold, detect
+from wbtm.detection.calibration import Calibration, VideoTruth, retrieved_labels
+from wbtm.detection.detect import Detection
+from wbtm.detection.detector import Detector
 from wbtm.detection.locate import (
     LocateSpec,
     appeared_regions,
     background_depth,
     locate_forgotten,
+)
+from wbtm.detection.segments import label_assignment
+from wbtm.detection.spec import DetectSpec
+from wbtm.eval.attribution import (
+    attribution_table,
+    position_control,
+    position_prior,
+    stage_shares,
 )
 from wbtm.eval.mapping import apply_mapping, fit_mapping
 from wbtm.eval.metrics import (
@@ -171,10 +178,11 @@ class SceneData:
 @dataclass(frozen=True, eq=False)
 class RunResult:
     """One (method, scene, seed, K) run: metrics (fractions, None where not applicable), the
-    topic-to-class mapping (K,), the chosen threshold, per test video frame predictions
-    ``{video: (topic (T,), class (T,), confidence (T,))}``, detections with outcomes, and the
-    Frame-Acc of the training split under its own mapping (for choosing settings without
-    looking at the test split)."""
+    topic-to-class mapping (K,), the calibration (threshold, time weight, what it was chosen
+    on), per test video frame predictions ``{video: (topic (T,), class (T,), confidence
+    (T,))}``, detections with outcomes, the Frame-Acc of the training split under its own
+    mapping (for choosing settings without looking at the test split) and the calibration's
+    check on labelled forgotten training videos."""
 
     method: str
     scene: str
@@ -182,11 +190,16 @@ class RunResult:
     n_action_topics: int
     metrics: dict[str, float | None]
     topic_classes: np.ndarray
-    threshold: float
+    calibration: Calibration
     predictions: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]
     detections: list[dict[str, Any]]
     pictures: dict[str, np.ndarray] = field(default_factory=dict)
     train_frame_acc: float | None = None
+    labelled_check: float | None = None
+
+    @property
+    def threshold(self) -> float:
+        return self.calibration.threshold
 
 
 def scene_data(dataset: Any, scene: str, corpus: Corpus, cache_videos: int = 8) -> SceneData:
@@ -286,19 +299,18 @@ def _read(scene: SceneData, video: str, frame: int | None) -> np.ndarray | None:
     return scene.frames(video, int(frame))
 
 
-def _locate(scene: SceneData, doc: Document, det: Detection, spec: EvalSpec) -> Detection:
+def _locate(scene: SceneData, doc: Document, det: Detection, spec: LocateSpec) -> Detection:
     current = _read(scene, doc.name, doc.num_frames - 1)
     if current is None:
         return replace(det, object_box=det.query_box,
                        box_source=None if det.query_box is None else "query_box")
     ref_img = _read(scene, det.video or "", det.reference_box_frame)
     query_img = _read(scene, doc.name, det.query_box_frame)
-    appeared = scene.appeared(doc.name, spec.locate) if scene.appeared and spec.locate.change \
-        else []
+    appeared = scene.appeared(doc.name, spec) if scene.appeared and spec.change else []
     box, source = locate_forgotten(current, det.query_box, det.reference_box,
                                    reference_patch=_crop(ref_img, det.reference_box),
                                    query_patch=_crop(query_img, det.query_box),
-                                   appeared=appeared, spec=spec.locate)
+                                   appeared=appeared, spec=spec)
     return replace(det, object_box=box, box_source=source)
 
 
@@ -312,27 +324,53 @@ def _picture(scene: SceneData, doc: Document, det: Detection) -> np.ndarray | No
                              caption=f"{doc.name}: class {det.action_class}")
 
 
+ORACLE = "oracle"
+"""The method name of runs on oracle segments (``eval.oracle=labels``)."""
+
+
+def _label_topics(scene: SceneData) -> int:
+    """Topics of oracle segments: every class id of the scene's labels, 0 included."""
+    top = max(int(np.max(d.labels)) for d in scene.train.documents + scene.test.documents)
+    return max(top, len(scene.class_names)) + 1
+
+
 def evaluate_run(
-    estimator: Estimator,
+    estimator: Estimator | None,
     scene: SceneData,
     spec: EvalSpec,
+    detect_spec: DetectSpec,
     method: str = "",
     seed: int = 0,
     n_pictures: int = 0,
 ) -> RunResult:
-    """Score a fitted ``estimator`` on ``scene`` (steps 1-6 of the module docstring)."""
+    """Score a fitted ``estimator`` on ``scene`` (steps 1-6 of the module docstring); with
+    ``estimator`` None, on oracle segments (topics = ground-truth classes)."""
     _check_corpus(scene.train, scene.name, "train")
     _check_corpus(scene.test, scene.name, "test")
-    k = int(estimator.n_action_topics)
-    train_a = _by_name(scene.train, estimator.infer(scene.train), "train")
-    test_a = _by_name(scene.test, estimator.infer(scene.test), "test")
     train_docs, test_docs = scene.train.documents, scene.test.documents
+    if estimator is None:
+        k = _label_topics(scene)
 
-    train_frames = _frames_of(train_docs, train_a, spec.frame_rule)
-    mapping = fit_mapping([z for z, _ in train_frames], [d.labels for d in train_docs], k)
+        def infer(docs):
+            return [label_assignment(d, k) for d in docs]
+
+        train_a, test_a = infer(train_docs), infer(test_docs)
+    else:
+        k = int(estimator.n_action_topics)
+
+        def infer(docs):
+            return estimator.infer(replace(scene.train, documents=tuple(docs)))
+
+        train_a = _by_name(scene.train, estimator.infer(scene.train), "train")
+        test_a = _by_name(scene.test, estimator.infer(scene.test), "test")
+
+    rule = detect_spec.frame_rule
+    train_frames = _frames_of(train_docs, train_a, rule)
+    mapping = (np.arange(k) if estimator is None else
+               fit_mapping([z for z, _ in train_frames], [d.labels for d in train_docs], k))
     train_frame_acc = frame_accuracy([np.asarray(d.labels, dtype=np.int64) for d in train_docs],
                                      [apply_mapping(z, mapping) for z, _ in train_frames]).mean
-    test_frames = _frames_of(test_docs, test_a, spec.frame_rule)
+    test_frames = _frames_of(test_docs, test_a, rule)
     labels = [np.asarray(d.labels, dtype=np.int64) for d in test_docs]
     classes = [apply_mapping(z, mapping) for z, _ in test_frames]
     confs = [c for _, c in test_frames]
@@ -342,33 +380,22 @@ def evaluate_run(
         "frame_acc": frame_accuracy(labels, classes).mean,
     }
 
-    bank = SegmentBank.from_corpus(scene.train, train_a, spec.frame_rule, spec.min_run_clips)
-
-    threshold = labelled_threshold(estimator, train_docs, train_a, bank, scene.truth_of,
-                                   mapping, spec.threshold_videos, spec.include_video_ends,
-                                   spec.frame_rule, spec.min_run_clips)
-    if threshold is None:  # nothing to choose on: claim whenever there is a candidate, say so
-        warnings.warn(
-            f"scene {scene.name!r}: no training video for the forget_score threshold "
-            f"(eval.threshold_videos={spec.threshold_videos!r}); using -inf", stacklevel=2)
-        threshold = -math.inf
-
     with_objects = scene.test.has_objects and all(a.object_topics is not None for a in test_a)
+    n_obj = int(getattr(estimator, "n_object_topics", 0) or 0) if with_objects else 0
+    detector = Detector.from_training(scene.train, train_a, detect_spec, infer, k, estimator,
+                                      n_obj, scene.truth_of, mapping)
     fa, fo, detections, pictures = [], [], [], {}
     names = scene.class_names
     for doc, a in zip(test_docs, test_a, strict=True):
         truth = scene.truth_of(doc.name)
-        det = apply_threshold(
-            detect(doc, a, estimator, bank, -math.inf, mapping, spec.include_video_ends,
-                   frame_rule=spec.frame_rule, min_run_clips=spec.min_run_clips),
-            threshold,
-        )
-        seg_labels = retrieved_labels(bank, det) if det.forgotten else None
-        fa_ok = forgotten_correct(truth.forgotten_class, det.forgotten, seg_labels)
+        det = detector.detect(doc, a, mapping)
+        seg_labels = retrieved_labels(detector.bank, det)
+        fa_ok = forgotten_correct(truth.forgotten_class, det.forgotten,
+                                  seg_labels if det.forgotten else None)
         fa.append(fa_ok)
         fo_ok = None
         if with_objects and det.forgotten:
-            det = _locate(scene, doc, det, spec)
+            det = _locate(scene, doc, det, detect_spec.locate)
         if with_objects and truth.forgotten_class and truth.object_box is not None:
             fo_ok = object_correct(truth.object_box, det.object_box if det.forgotten else None)
             fo.append(fo_ok)
@@ -380,6 +407,10 @@ def evaluate_run(
             truth_class_topics=(int(np.sum(mapping == truth.forgotten_class))
                                 if truth.forgotten_class else None),
             class_name=names[cls - 1] if cls and 0 < cls <= len(names) else None,
+            missing_classes=[int(mapping[t]) for t in det.missing_topics],
+            top_classes=[int(mapping[t]) for t in det.top_topics],
+            retrieved_correct=(forgotten_correct(truth.forgotten_class, True, seg_labels)
+                               if truth.forgotten_class and det.video is not None else None),
             fa_correct=fa_ok, fo_correct=fo_ok,
         )
         detections.append(record)
@@ -391,14 +422,15 @@ def evaluate_run(
     metrics["fo_acc"] = fraction_true(fo) if with_objects and fo else None
     predictions = {d.name: (z, c, f) for d, (z, f), c in zip(test_docs, test_frames, classes,
                                                              strict=True)}
-    return RunResult(method, scene.name, seed, k, metrics, mapping, threshold, predictions,
-                     detections, pictures, train_frame_acc)
+    return RunResult(method, scene.name, seed, k, metrics, mapping, detector.calibration,
+                     predictions, detections, pictures, train_frame_acc,
+                     detector.labelled_check)
 
 
 def _write_predictions(out: Path, scene: SceneData, runs: Sequence[RunResult],
-                       spec: EvalSpec) -> None:
-    methods = [m for m in spec.methods if any(r.method == m for r in runs)]
-    seeds = list(spec.seeds)
+                       all_methods: Sequence[str], seeds: Sequence[int], frame_rule: str) -> None:
+    methods = [m for m in all_methods if any(r.method == m for r in runs)]
+    seeds = list(seeds)
     kmax = max((len(r.topic_classes) for r in runs), default=0)
     for doc in scene.test.documents:
         t = doc.num_frames
@@ -416,17 +448,37 @@ def _write_predictions(out: Path, scene: SceneData, runs: Sequence[RunResult],
         np.savez_compressed(path, methods=np.array(methods), seeds=np.array(seeds, np.int64),
                             topic=topic, **{"class": cls}, confidence=conf,
                             topic_classes=mapping, labels=np.asarray(doc.labels, np.int64),
-                            frame_rule=np.array(spec.frame_rule))
+                            frame_rule=np.array(frame_rule))
+
+
+def _controls(scene: SceneData) -> dict[str, dict[str, float | None]]:
+    """The attribution's controls on one scene: always "none", and the position-only prior."""
+    n_classes = _label_topics(scene)
+    prior = position_prior([d.labels for d in scene.train.documents], n_classes)
+    none, position = [], []
+    for doc in scene.test.documents:
+        truth = scene.truth_of(doc.name).forgotten_class
+        c = position_control(doc.labels, prior)
+        base = {"truth_forgotten_class": truth, "truth_class_topics": 1 if truth else None}
+        none.append({**base, "fa_correct": not truth, "score": None})
+        right = bool(truth) and c == truth
+        position.append({**base, "missing_classes": [] if c is None else [c],
+                         "top_classes": [] if c is None else [c], "retrieved_correct": right,
+                         "fa_correct": right if truth else c is None,
+                         "score": None if c is None else 0.0})
+    return {"none": stage_shares(none), "position": stage_shares(position)}
 
 
 def run_protocol(
     scenes: Sequence[SceneData],
     factory: EstimatorFactory,
     spec: EvalSpec,
+    detect_spec: DetectSpec,
     out_dir: str | Path | None = None,
     log: Callable[[str], None] | None = None,
 ) -> dict[str, Any]:
-    """Train and score every method of ``spec`` on every scene over ``spec.seeds``.
+    """Train and score every method of ``spec`` on every scene over ``spec.seeds`` (with
+    ``spec.oracle="labels"``: detection on oracle segments, no model, one run per scene).
 
     Returns ``results.json``'s dict (:func:`wbtm.eval.report.aggregate`); with ``out_dir`` also
     writes the files listed in the module docstring.
@@ -438,23 +490,31 @@ def run_protocol(
             (out / name).write_text("")
     records: list[dict[str, Any]] = []
     sweep_records: list[dict[str, Any]] = []
+    oracle = spec.oracle == "labels"
+    methods = (ORACLE,) if oracle else spec.methods
+    seeds = spec.seeds[:1] if oracle else spec.seeds
+    attribution: dict[str, dict[str, dict[str, float | None]]] = {}
 
     def one(scene: SceneData, method: str, seed: int, n_topics: int | None,
             main: bool) -> tuple[RunResult, dict[str, Any]] | None:
         t0 = time.perf_counter()
-        est = factory(method, seed, n_topics, scene)
-        if est is None:
-            if log is not None and seed == spec.seeds[0] and main:
-                log(f"{scene.name} {method}: not applicable to this scene, skipped")
-            return None
-        est.fit(scene.train)
+        est = None
+        if not oracle:
+            est = factory(method, seed, n_topics, scene)
+            if est is None:
+                if log is not None and seed == seeds[0] and main:
+                    log(f"{scene.name} {method}: not applicable to this scene, skipped")
+                return None
+            est.fit(scene.train)
         t1 = time.perf_counter()
-        res = evaluate_run(est, scene, spec, method, seed, spec.n_pictures if main else 0)
+        res = evaluate_run(est, scene, spec, detect_spec, method, seed,
+                           spec.n_pictures if main else 0)
         t2 = time.perf_counter()
         rec = {"method": method, "scene": scene.name, "seed": seed,
                "n_action_topics": n_topics, "fitted_n_action_topics": res.n_action_topics,
                "metrics": res.metrics, "train_frame_acc": res.train_frame_acc,
-               "threshold": res.threshold, "topic_classes": res.topic_classes,
+               "threshold": res.threshold, "calibration": res.calibration.to_dict(),
+               "labelled_check": res.labelled_check, "topic_classes": res.topic_classes,
                "fit_s": t1 - t0, "eval_s": t2 - t1}
         if log is not None:
             shown = ", ".join(f"{k} {'-' if v is None else f'{100 * v:.1f}'}"
@@ -474,28 +534,36 @@ def run_protocol(
 
     for scene in scenes:
         scene_runs = []
-        for method in spec.methods:
-            for seed in spec.seeds:
+        attribution[scene.name] = {}
+        for method in methods:
+            dets = []
+            for seed in seeds:
                 done = one(scene, method, seed, None, True)
                 if done is None:
                     break
                 res, rec = done
                 records.append(rec)
+                dets.extend(res.detections)
                 scene_runs.append(replace(res, pictures={}, detections=[]))
             else:
-                for k in spec.n_action_topics_sweep:
-                    for seed in spec.seeds:
+                for k in spec.n_action_topics_sweep if not oracle else ():
+                    for seed in seeds:
                         done = one(scene, method, seed, k, False)
                         if done is not None:
                             sweep_records.append(done[1])
+            if dets:
+                attribution[scene.name][method] = stage_shares(dets)
+        attribution[scene.name].update(_controls(scene))
         if out is not None and spec.write_predictions and scene_runs:
-            _write_predictions(out, scene, scene_runs, spec)
+            _write_predictions(out, scene, scene_runs, methods, seeds, detect_spec.frame_rule)
         del scene_runs
 
     results = aggregate(records)
     if out is not None:
         write_json(out / "results.json", results)
         (out / "table.md").write_text(markdown_table(results) + "\n")
+        write_json(out / "attribution.json", attribution)
+        (out / "attribution.md").write_text(attribution_table(attribution) + "\n")
         if sweep_records:
             sweep = sweep_summary(sweep_records)
             write_json(out / "sweep.json", sweep)

@@ -14,8 +14,10 @@ p(z | emissions, pi, eps). Switch indicators (was clip n a fresh draw?) are not 
 state: :func:`fresh_counts` draws them given z when pi or eps is updated (data augmentation),
 so pi_d and eps have their usual conjugate (or MH) updates from counts of fresh draws.
 
-Pure tensor functions with explicit generators; no config, no logging, no I/O. Everything is
-in log space (no underflow at any video length).
+Pure tensor functions with explicit generators; no config, no logging, no I/O. The filter is
+the scaled forward algorithm (each clip's emissions divided by their maximum and the filter
+renormalised, which is exact); a video whose normaliser would underflow is filtered again in log
+space, so no video length or emission range underflows.
 Shapes: V videos, C clips (padded), K action-topics.
 """
 
@@ -27,15 +29,13 @@ __all__ = ["forward", "backward_sample", "transition_counts", "fresh_counts",
            "chain_loglik", "sample_switch_prob"]
 
 
-def _mix(log_alpha: torch.Tensor, log_pi: torch.Tensor, log_stay: torch.Tensor,
-         log_eps: torch.Tensor) -> torch.Tensor:
-    """log of sum_j alpha(j) p(k | j) for a normalised alpha: (1 - eps) alpha(k) + eps pi(k)."""
-    return torch.logaddexp(log_alpha + log_stay, log_pi + log_eps)
-
-
 def forward(log_emit: torch.Tensor, log_pi: torch.Tensor, eps: torch.Tensor,
             mask: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
     """Forward filtering of every video at once.
+
+    Each step is computed in probability space, the emissions of a clip scaled by their maximum
+    and the filter renormalised (exact: the scale factors only add to ``log_z``); a video whose
+    normaliser would underflow is filtered again in log space.
 
     Parameters
     ----------
@@ -50,72 +50,94 @@ def forward(log_emit: torch.Tensor, log_pi: torch.Tensor, eps: torch.Tensor,
 
     Returns
     -------
-    log_alpha : (V, C, K)
-        log p(z_n = k | emissions of clips 0..n), normalised per clip (padding repeats the last
-        real clip's row).
+    alpha : (V, C, K)
+        p(z_n = k | emissions of clips 0..n), normalised per clip (padding repeats the last real
+        clip's row).
     log_z : (V,)
         log of the emissions' marginal likelihood sum_z p(z | pi, eps) prod_n emit_n(z_n).
     """
     V, C, K = log_emit.shape
     dt = log_emit.dtype
-    log_eps = torch.log(eps.to(dt))
-    log_stay = torch.log1p(-eps.to(dt)) if float(eps) < 1.0 else torch.tensor(-torch.inf, dtype=dt)
-    out = torch.empty_like(log_emit)
-    log_z = torch.zeros(V, dtype=dt, device=log_emit.device)
-    prev = log_pi
+    top = log_emit.amax(-1, keepdim=True)
+    emit = torch.exp(log_emit - top)                                    # (V, C, K), max 1
+    e = eps.to(dt)
+    fresh = e * log_pi.exp()                                           # eps pi (V, K)
+    stay = 1.0 - e
+    alpha = torch.empty_like(emit)
+    norm = torch.ones(V, C, dtype=dt, device=emit.device)
+    prev = log_pi.exp()
     for n in range(C):
-        a = log_emit[:, n] + (log_pi if n == 0 else _mix(prev, log_pi, log_stay, log_eps))
+        a = emit[:, n] * (prev if n == 0 else torch.addcmul(fresh, prev, stay))
+        c = a.sum(-1, keepdim=True)
+        a = a / c
+        if n:
+            m = mask[:, n, None]
+            a = torch.where(m, a, prev)
+        alpha[:, n] = a
+        norm[:, n] = c.squeeze(-1)
+        prev = a
+    log_z = ((torch.log(norm) + top.squeeze(-1)) * mask).sum(-1)
+    bad = ~(norm > torch.finfo(dt).tiny * 1e20).all(-1)
+    if bool(bad.any()):
+        la, lz = _forward_log(log_emit[bad], log_pi[bad], e, mask[bad])
+        alpha[bad], log_z[bad] = la.exp(), lz
+    return alpha, log_z
+
+
+def _forward_log(log_emit, log_pi, eps, mask):
+    """The same filter in log space (the underflow fallback of :func:`forward`)."""
+    log_eps, log_stay = torch.log(eps), torch.log1p(-eps)
+    out = torch.empty_like(log_emit)
+    log_z = torch.zeros(log_emit.shape[0], dtype=log_emit.dtype, device=log_emit.device)
+    prev = log_pi
+    for n in range(log_emit.shape[1]):
+        pred = log_pi if n == 0 else torch.logaddexp(prev + log_stay, log_pi + log_eps)
+        a = log_emit[:, n] + pred
         c = torch.logsumexp(a, -1, keepdim=True)
         a = a - c
-        m = mask[:, n]
-        if n == 0:
-            prev = a
-        else:
-            prev = torch.where(m[:, None], a, prev)
-        out[:, n] = prev
-        log_z += torch.where(m, c.squeeze(-1), torch.zeros_like(log_z))
+        if n:
+            a = torch.where(mask[:, n, None], a, prev)
+        out[:, n] = a
+        log_z += torch.where(mask[:, n], c.squeeze(-1), torch.zeros_like(log_z))
+        prev = a
     return out, log_z
 
 
-def _inverse_cdf(w: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
-    """Draw along the last axis of non-negative weights ``w`` (V, K) with uniforms ``u`` (V,)."""
-    c = torch.cumsum(w, -1)
-    z = torch.searchsorted(c, (u * c[:, -1]).unsqueeze(-1), right=True).squeeze(-1)
-    return z.clamp_max(w.shape[-1] - 1)
-
-
-def backward_sample(log_alpha: torch.Tensor, log_pi: torch.Tensor, eps: torch.Tensor,
+def backward_sample(alpha: torch.Tensor, log_pi: torch.Tensor, eps: torch.Tensor,
                     n_clips: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
     """Backward sampling: z_{L-1} ~ alpha_{L-1}, then z_n ~ alpha_n(k) p(z_{n+1} | k).
 
+    Given z_{n+1} = j, p(z_n = k | .) ~ alpha_n(k) (eps pi_j + (1 - eps) [k = j]): a mixture
+    that keeps j with probability (1 - eps) alpha_n(j) / ((1 - eps) alpha_n(j) + eps pi_j)
+    and otherwise draws from alpha_n. The draws from every alpha_n are made at once up front,
+    so the backward loop only chooses between them.
+
     Parameters
     ----------
-    log_alpha : (V, C, K) from :func:`forward`.
+    alpha : (V, C, K) from :func:`forward`.
     log_pi : (V, K)
     eps : scalar tensor
     n_clips : (V,) int64, each video's length L (>= 1).
-    u : (V, C) uniforms, one per clip.
+    u : (V, C, 2) uniforms, two per clip.
 
     Returns
     -------
     (V, C) int64, 0 in padding.
     """
-    V, C, K = log_alpha.shape
-    dt = log_alpha.dtype
+    V, C, K = alpha.shape
+    dt = alpha.dtype
     e = eps.to(dt)
-    z = torch.zeros(V, C, dtype=torch.int64, device=log_alpha.device)
-    nxt = torch.zeros(V, dtype=torch.int64, device=log_alpha.device)
+    cum = torch.cumsum(alpha, -1)
+    fresh = torch.searchsorted(cum, (u[..., 0].to(dt) * cum[..., -1]).unsqueeze(-1),
+                               right=True).squeeze(-1).clamp_max(K - 1)   # (V, C)
     pi = log_pi.exp()
-    ar = torch.arange(V, device=log_alpha.device)
+    z = torch.zeros(V, C, dtype=torch.int64, device=alpha.device)
+    nxt = fresh.gather(1, (n_clips - 1).clamp_min(0)[:, None]).squeeze(1)
+    ar = torch.arange(V, device=alpha.device)
     for n in range(C - 1, -1, -1):
-        la = log_alpha[:, n]
-        alpha = torch.exp(la - la.amax(-1, keepdim=True))
-        # p(z_n = k | z_{n+1} = j) ~ alpha(k) (eps pi_j + (1 - eps) [k = j])
-        w = alpha * (e * pi[ar, nxt])[:, None]
-        w[ar, nxt] += (1.0 - e) * alpha[ar, nxt]
-        last = n_clips - 1 == n
-        w = torch.where(last[:, None], alpha, w)
-        zn = _inverse_cdf(w, u[:, n])
+        a_j = alpha[ar, n, nxt]
+        keep = u[:, n, 1] * ((1.0 - e) * a_j + e * pi[ar, nxt]) < (1.0 - e) * a_j
+        zn = torch.where(keep & (n < n_clips - 1), nxt, fresh[:, n])
         zn = torch.where(n < n_clips, zn, torch.zeros_like(zn))
         z[:, n] = zn
         nxt = torch.where(n < n_clips, zn, nxt)

@@ -406,9 +406,9 @@ def sample_z1_chain(hyper: Hyper, state: SamplerState, batch: Batch,
     V, C = batch.n_videos, batch.n_positions
     dev = batch.human.device
     emit = word_logits(hyper, state, batch)
-    log_alpha, _ = _chain.forward(emit, state.log_pi1, state.eps, batch.mask)
-    u = torch.rand(V, C, dtype=torch.float64, device=dev, generator=generator)
-    z = _chain.backward_sample(log_alpha, state.log_pi1, state.eps, batch.n_clips, u)
+    alpha, _ = _chain.forward(emit, state.log_pi1, state.eps, batch.mask)
+    u = torch.rand(V, C, 2, dtype=torch.float64, device=dev, generator=generator)
+    z = _chain.backward_sample(alpha, state.log_pi1, state.eps, batch.n_clips, u)
     z = z * batch.mask
     if not hyper.use_time:
         return state.replace(z1=z), None

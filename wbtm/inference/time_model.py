@@ -121,12 +121,15 @@ def time_term_at(times: torch.Tensor, z: torch.Tensor, mask: torch.Tensor, i: in
     return y[:, 0] + t[:, None] * y[:, 1] + (t * t)[:, None] * y[:, 2]
 
 
-def pair_statistics(times: torch.Tensor, z: torch.Tensor, mask: torch.Tensor, n_topics: int,
-                    chunk_elements: int = 2_000_000) -> torch.Tensor:
+def pair_statistics(times: torch.Tensor, z: torch.Tensor, mask: torch.Tensor,
+                    n_topics: int) -> torch.Tensor:
     """Per-video sums over ordered clip pairs (earlier e, later l) of ``(1, d, d^2)``,
     ``d = t_later - t_earlier``, by (topic of the earlier clip, topic of the later clip).
 
-    O(V C K) by prefix sums; chunked over videos to bound memory.
+    Computed over runs of one topic: pairs inside a run from prefix sums of (1, t, t^2) along
+    the video; pairs across runs from each run's (count, sum t, sum t^2) against the running
+    totals, per topic, of the runs before it. O(V C + V R K) for at most R runs per video (R is
+    small for coherent topic sequences, at most C).
 
     Returns
     -------
@@ -134,22 +137,53 @@ def pair_statistics(times: torch.Tensor, z: torch.Tensor, mask: torch.Tensor, n_
     """
     V, C = z.shape
     K = n_topics
-    out = torch.zeros(V, K, K, 3, dtype=times.dtype, device=times.device)
-    step = max(1, chunk_elements // max(1, C * K))
-    for v0 in range(0, V, step):
-        v1 = min(V, v0 + step)
-        t = times[v0:v1]
-        m = mask[v0:v1].to(t.dtype)
-        onehot = torch.nn.functional.one_hot(z[v0:v1], K).to(t.dtype) * m[..., None]
-        x = onehot[..., None] * torch.stack([torch.ones_like(t), t, t * t], -1)[:, :, None, :]
-        pre = torch.cumsum(x, dim=1) - x  # (v, C, K_e, 3) stats of earlier clips
-        tt = t[:, :, None]
-        q = torch.stack([pre[..., 0],
-                         tt * pre[..., 0] - pre[..., 1],
-                         pre[..., 2] - 2.0 * tt * pre[..., 1] + tt * tt * pre[..., 0]], -1)
-        # out[v, e, l] = sum_n [z_n = l] q[v, n, e]
-        out[v0:v1] = torch.einsum("vnl,vnej->velj", onehot, q)
-    return out
+    dt, dev = times.dtype, times.device
+    out = torch.zeros(V, K, K, 3, dtype=dt, device=dev)
+    if C == 0:
+        return out
+    m = mask.to(dt)
+    x = torch.stack([m, times * m, times * times * m], -1)              # (V, C, 3)
+    start = torch.ones(V, C, dtype=torch.bool, device=dev)
+    start[:, 1:] = z[:, 1:] != z[:, :-1]
+    start &= mask
+    run = torch.cumsum(start, 1) - 1                                    # run index of each clip
+    R = int(run.amax()) + 1
+    run = run.clamp_min(0)
+    ar = torch.arange(V, device=dev)[:, None]
+    # per run: (count, sum t, sum t^2) and topic
+    rs = torch.zeros(V * R, 3, dtype=dt, device=dev)
+    rs.index_add_(0, (ar * R + run).reshape(-1), x.reshape(-1, 3))
+    rs = rs.view(V, R, 3)
+    key = (ar * R + run)[start]                                         # each run's first clip
+    rz = torch.zeros(V * R, dtype=torch.int64, device=dev)
+    rz[key] = z[start]
+    rz = rz.view(V, R)
+    # pairs inside a run: clip n against the earlier clips of its own run
+    cx = torch.cumsum(x, 1) - x                                         # stats before n
+    first = torch.zeros(V * R, 3, dtype=dt, device=dev)                 # stats before each run
+    first[key] = cx[start]
+    first = first.view(V, R, 3)
+    inside = cx - first.gather(1, run[..., None].expand(V, C, 3))       # same run, before n
+    t = times[..., None]
+    q_in = torch.cat([inside[..., :1], t * inside[..., :1] - inside[..., 1:2],
+                      inside[..., 2:] - 2 * t * inside[..., 1:2] + t * t * inside[..., :1]],
+                     -1) * m[..., None]
+    diag = torch.zeros(V * K, 3, dtype=dt, device=dev)
+    diag.index_add_(0, (ar * K + z).reshape(-1), q_in.reshape(-1, 3))
+    idx = torch.arange(K, device=dev)
+    out[:, idx, idx] += diag.view(V, K, 3)
+    # pairs across runs: run r against the runs before it, per topic of those runs
+    per = torch.zeros(V, R, K, 3, dtype=dt, device=dev)
+    per.scatter_(2, rz[..., None, None].expand(V, R, 1, 3), rs[:, :, None])
+    before = torch.cumsum(per, 1) - per                                 # (V, R, K_e, 3)
+    c, s1, s2 = (rs[..., j, None] for j in range(3))                    # this run's (V, R, 1)
+    cross = torch.stack([c * before[..., 0],
+                         before[..., 0] * s1 - c * before[..., 1],
+                         before[..., 0] * s2 - 2 * s1 * before[..., 1] + c * before[..., 2]],
+                        -1)                                             # (V, R, K_e, 3)
+    acc = torch.zeros(V * K, K * 3, dtype=dt, device=dev)               # rows [v, l]
+    acc.index_add_(0, (ar * K + rz).reshape(-1), cross.reshape(V * R, K * 3))
+    return out + acc.view(V, K, K, 3).transpose(1, 2)
 
 
 def estimate_tables(stats: torch.Tensor, pseudo_count: float, var_floor: float) -> TimeTables:
