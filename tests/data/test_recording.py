@@ -99,6 +99,24 @@ def test_written_body_has_real_matlab_nesting(tmp_path):
     assert raw2[0, 2][0, 0].joints.shape == (1, 25)
 
 
+def test_written_class_table_has_the_released_variable_name(tmp_path):
+    """The released ``kitchen_classname.mat`` holds a variable ``kitchen_classname`` (a 1 x N
+    cell, empty entries at unused ids); a tool written for the real files reads it by name."""
+    path = write_class_names(tmp_path, "kitchen", ["fetch-from-fridge", "", "pouring"])
+    raw = scipy.io.loadmat(path)
+    assert [k for k in raw if not k.startswith("__")] == ["kitchen_classname"]
+    cell = raw["kitchen_classname"]
+    assert cell.shape == (1, 3) and cell[0, 1].size == 0 and cell[0, 2][0] == "pouring"
+    assert matfile.read_class_names(path) == ("fetch-from-fridge", "", "pouring")
+
+
+def test_class_tables_of_earlier_wbtm_versions_still_read(tmp_path):
+    cell = np.empty((1, 2), dtype=object)
+    cell[0, 0], cell[0, 1] = "reading", np.zeros((1, 0))
+    scipy.io.savemat(tmp_path / "office_classname.mat", {"classname": cell})
+    assert matfile.read_class_names(tmp_path / "office_classname.mat") == ("reading", "")
+
+
 def _real_style_body(path, t, tracked_slot=1, zero_pcloud=True):
     """A body.mat built independently of wbtm's writer, the way MATLAB stores the real files:
     uint8 flags, double vectors, an all-zero pcloud, pixel vectors as integers."""

@@ -2,7 +2,8 @@
 
 Readers return plain numpy arrays and raise :class:`~wbtm.data.errors.DataError` naming the file
 on anything missing, corrupt or of the wrong shape; writers produce files with the same MATLAB
-nesting as the official download (NOTES section 4), so MATLAB tools and wbtm read both.
+nesting and variable names as the official download (``docs/data-format.md``), so MATLAB tools
+and wbtm read both.
 
 Layout of ``body.mat``: variable ``body``, a T x 6 cell; each cell a struct with
 ``isBodyTracked``; tracked slots also carry ``joints``, a 1 x 25 cell of structs with
@@ -249,21 +250,29 @@ def _strings(path: Path, cell: Any, name: str) -> list[str]:
 
 
 def read_class_names(path: str | os.PathLike) -> tuple[str, ...]:
-    """Read ``<scene>_classname.mat``: names in id order (entry i is class id i + 1)."""
+    """Read ``<scene>_classname.mat``: names in id order (entry i is class id i + 1).
+
+    The released files hold one variable named like the file (``kitchen_classname``); earlier
+    wbtm simulators named it ``classname``. Either, or a file's only variable, is read.
+    """
     path = Path(path)
     contents = _loadmat(path)
     names = [k for k in contents if not k.startswith("__")]
-    key = "classname" if "classname" in names else (names[0] if len(names) == 1 else None)
+    key = next((k for k in (path.stem, "classname") if k in names),
+               names[0] if len(names) == 1 else None)
     if key is None:
-        raise DataError(f"{path}: expected one variable 'classname', found {sorted(names)}")
+        raise DataError(f"{path}: expected one variable {path.stem!r}, found {sorted(names)}")
     return tuple(_strings(path, contents[key], key))
 
 
 def write_class_names(path: str | os.PathLike, names: list[str] | tuple[str, ...]) -> None:
+    """Write ``<scene>_classname.mat`` as released: one variable named like the file (e.g.
+    ``kitchen_classname``), a 1 x N cell of strings with empty entries at unused ids."""
+    path = Path(path)
     cell = np.empty((1, len(names)), dtype=object)
     for i, n in enumerate(names):
         cell[0, i] = np.zeros((1, 0)) if n == "" else n
-    _savemat(Path(path), {"classname": cell})
+    _savemat(path, {path.stem: cell})
 
 
 def read_split(path: str | os.PathLike) -> tuple[tuple[str, ...], tuple[str, ...]]:
