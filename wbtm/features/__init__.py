@@ -11,13 +11,15 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
-__all__ = ["Corpus", "Document", "MISSING_WORD", "FeaturesSpec", "SkeletonSpec", "ObjectSpec",
-           "run_features", "build_corpus", "extract_video", "VideoFeatures", "Dictionary",
-           "fit_dictionary", "save_corpus", "load_corpus", "make_clips", "ObjectTracker"]
+__all__ = ["Corpus", "Document", "MISSING_WORD", "corpus_from_words", "FeaturesSpec",
+           "SkeletonSpec", "ObjectSpec", "run_features", "build_corpus", "extract_video",
+           "VideoFeatures", "Dictionary", "fit_dictionary", "save_corpus", "load_corpus",
+           "make_clips", "ObjectTracker"]
 
 _WHERE = {
     "Corpus": "wbtm.features.corpus", "Document": "wbtm.features.corpus",
-    "MISSING_WORD": "wbtm.features.corpus", "FeaturesSpec": "wbtm.features.spec",
+    "MISSING_WORD": "wbtm.features.corpus", "corpus_from_words": "wbtm.features.corpus",
+    "FeaturesSpec": "wbtm.features.spec",
     "SkeletonSpec": "wbtm.features.spec", "ObjectSpec": "wbtm.features.spec",
     "run_features": "wbtm.features.pipeline", "build_corpus": "wbtm.features.pipeline",
     "extract_video": "wbtm.features.pipeline", "VideoFeatures": "wbtm.features.pipeline",
@@ -28,7 +30,7 @@ _WHERE = {
 
 if TYPE_CHECKING:  # pragma: no cover
     from wbtm.features.clips import make_clips
-    from wbtm.features.corpus import MISSING_WORD, Corpus, Document
+    from wbtm.features.corpus import MISSING_WORD, Corpus, Document, corpus_from_words
     from wbtm.features.dictionary import Dictionary, fit_dictionary
     from wbtm.features.objects import ObjectTracker
     from wbtm.features.pipeline import VideoFeatures, build_corpus, extract_video, run_features

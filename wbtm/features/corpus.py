@@ -2,18 +2,20 @@
 
 One :class:`Document` per video: a word per clip for the human side and (optionally) the object
 side, the clip timestamps, and what later stages need to go back from clips to frames and boxes.
-This module defines the in-memory types only; it reads no video and runs no model.
+This module defines the in-memory types and :func:`corpus_from_words`, which builds them from
+plain per-video arrays; it reads no video and runs no model.
 
 Shapes: C clips, T frames, F frame-feature dims.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["Document", "Corpus", "MISSING_WORD"]
+__all__ = ["Document", "Corpus", "MISSING_WORD", "corpus_from_words"]
 
 MISSING_WORD = -1
 """Object-word id of a clip whose object could not be found (no object near the hands)."""
@@ -86,3 +88,100 @@ class Corpus:
     @property
     def has_objects(self) -> bool:
         return self.n_object_words > 0 and any(d.object_words is not None for d in self.documents)
+
+
+def _ids(x: object, where: str, low: int) -> np.ndarray:
+    """A 1-D array of whole numbers >= ``low`` (int64), or ValueError naming ``where``."""
+    a = np.asarray(x)
+    if a.ndim != 1 or a.size == 0:
+        raise ValueError(f"{where}: expected a non-empty 1-D array of word ids, found shape "
+                         f"{a.shape}")
+    if a.dtype.kind == "f" and np.all(np.isfinite(a)) and np.all(a == np.round(a)):
+        a = a.astype(np.int64)
+    if a.dtype.kind not in "iu":
+        raise ValueError(f"{where}: expected whole-number word ids, found dtype {a.dtype}")
+    a = a.astype(np.int64)
+    if a.min() < low:
+        raise ValueError(f"{where}: expected ids >= {low}, found {a.min()}")
+    return a
+
+
+def _vocab(given: int | None, words: list[np.ndarray], where: str) -> int:
+    top = max((int(w.max()) for w in words), default=-1) + 1
+    if given is None:
+        return top
+    if given < top:
+        raise ValueError(f"{where}: {given} words, but the word ids go up to {top - 1}")
+    return int(given)
+
+
+def corpus_from_words(human_words: Sequence[Sequence[int]],
+                      object_words: Sequence[Sequence[int] | None] | None = None,
+                      timestamps: Sequence[Sequence[float]] | None = None, *,
+                      names: Sequence[str] | None = None, n_human_words: int | None = None,
+                      n_object_words: int | None = None, scene: str = "") -> Corpus:
+    """A :class:`Corpus` from one's own per-video word arrays (one word per clip).
+
+    Parameters
+    ----------
+    human_words : V arrays of (C_v,) int
+        Human-word id of each clip of each video, ids >= 0.
+    object_words : V arrays of (C_v,) int (or None per video), optional
+        Object-word id of each clip, ``MISSING_WORD`` (-1) where a clip has no object; None
+        for a corpus without objects (CaTM, LDA, HMM).
+    timestamps : V arrays of (C_v,) float, optional
+        Normalised time of each clip, non-decreasing and strictly inside (0, 1). Default:
+        evenly spaced, clip i of C at (i + 0.5) / C.
+    names : V str, optional
+        Document names (default ``video000``, ``video001``...); must be unique.
+    n_human_words, n_object_words : int, optional
+        Vocabulary sizes (default: the largest id + 1).
+    scene : str
+        Recorded as ``Corpus.scene``.
+
+    Raises
+    ------
+    ValueError
+        Naming the argument and video of the first bad input (shape, ids, lengths, times).
+    """
+    human = [_ids(w, f"human_words[{v}]", 0) for v, w in enumerate(human_words)]
+    if not human:
+        raise ValueError("human_words: expected at least one video, found none")
+    n_videos = len(human)
+
+    def per_video(arg: Sequence | None, name: str) -> list:
+        if arg is None:
+            return [None] * n_videos
+        arg = list(arg)
+        if len(arg) != n_videos:
+            raise ValueError(f"{name}: expected one entry per video ({n_videos}), found "
+                             f"{len(arg)}")
+        return arg
+
+    names = [f"video{v:03d}" for v in range(n_videos)] if names is None \
+        else [str(n) for n in per_video(names, "names")]
+    if len(set(names)) != n_videos:
+        raise ValueError("names: expected unique document names, found repeats")
+    objects = []
+    for v, w in enumerate(per_video(object_words, "object_words")):
+        if w is not None:
+            w = _ids(w, f"object_words[{v}]", MISSING_WORD)
+            if w.shape != human[v].shape:
+                raise ValueError(f"object_words[{v}]: expected {human[v].size} ids (one per "
+                                 f"clip, as human_words[{v}]), found {w.size}")
+        objects.append(w)
+    times = []
+    for v, t in enumerate(per_video(timestamps, "timestamps")):
+        c = human[v].size
+        t = (np.arange(c) + 0.5) / c if t is None else np.asarray(t, dtype=np.float64)
+        if t.shape != (c,) or not np.all(np.isfinite(t)) or t.min() <= 0 or t.max() >= 1 \
+                or np.any(np.diff(t) < 0):
+            raise ValueError(f"timestamps[{v}]: expected {c} non-decreasing values strictly "
+                             f"inside (0, 1), found shape {t.shape}")
+        times.append(t)
+    has_objects = [w for w in objects if w is not None]
+    n_human = _vocab(n_human_words, human, "n_human_words")
+    n_object = _vocab(n_object_words, has_objects, "n_object_words") if has_objects else 0
+    docs = tuple(Document(name=n, human_words=h, timestamps=t, object_words=o)
+                 for n, h, t, o in zip(names, human, times, objects, strict=True))
+    return Corpus(docs, n_human, n_object, scene)

@@ -1004,6 +1004,12 @@ class HMM:
                                   object_probs=None if o is None else o[1]))
         return out
 
+    def predict(self, corpus: Corpus, features: Sequence[np.ndarray] | None = None,
+                object_features: Sequence[np.ndarray] | None = None) -> list[np.ndarray]:
+        """The action state of every clip, one (C,) int64 array per document (the
+        ``action_topics`` of :meth:`infer`: Viterbi or per-clip argmax, as ``spec.decode``)."""
+        return [a.action_topics for a in self.infer(corpus, features, object_features)]
+
     def score(self, corpus: Corpus, features: Sequence[np.ndarray] | None = None,
               object_features: Sequence[np.ndarray] | None = None) -> float:
         """Mean log-likelihood per emitted token, over both chains' tokens (the object word

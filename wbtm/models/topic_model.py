@@ -3,9 +3,10 @@
 :class:`TopicModel` implements :class:`wbtm.models.base.Estimator`: ``fit`` on a
 :class:`~wbtm.features.corpus.Corpus` (initialisation, burn-in, sweeps, moments; TensorBoard and
 progress through a :class:`~wbtm.models.monitor.TrainingMonitor`; atomic checkpoints and
-resume), ``infer`` on new videos with the learned globals fixed, ``score`` (mean log-likelihood
-per word), ``forgotten_candidates`` (Eq. 3 of the paper), ``save`` / ``load`` (the
-``wbtm.models.checkpoint`` format, no pickle), ``summary`` and ``top_words``.
+resume), ``infer`` on new videos with the learned globals fixed, ``predict`` (each clip's most
+probable action-topic), ``score`` (mean log-likelihood per word), ``forgotten_candidates``
+(Eq. 3 of the paper), ``save`` / ``load`` (the ``wbtm.models.checkpoint`` format, no pickle),
+``summary`` and ``top_words``.
 
 The sampling itself lives in :mod:`wbtm.inference.gibbs`; this module validates input, moves
 tensors, averages samples and does the I/O. It does not read videos, compute features or know
@@ -495,6 +496,11 @@ class TopicModel:
         hyper, batch, state, p1, p2, pi1, pi2, _ = self._sample(corpus)
         return self._assignments(corpus, state, batch, p1, p2 if hyper.use_objects else None,
                                  pi1, pi2 if hyper.use_objects else None)
+
+    def predict(self, corpus: Corpus) -> list[np.ndarray]:
+        """The most probable action-topic of every clip, one (C,) int64 array per document
+        (the ``action_topics`` of :meth:`infer`)."""
+        return [a.action_topics for a in self.infer(corpus)]
 
     def score(self, corpus: Corpus) -> float:
         """Mean log-likelihood per word (human-words plus object-words) of ``corpus``, topics
