@@ -152,6 +152,31 @@ def test_load_refuses_other_checkpoints(tmp_path):
         TopicModel.load(tmp_path / "last.pt")
 
 
+def test_load_estimator_says_what_to_pass_instead(tmp_path):
+    """A training checkpoint, a folder, a corrupt file and a pickle of foreign objects each get
+    a message that says what the file is and what to pass; torch's advice to load with
+    ``weights_only=False`` (which would run the file's code) is never passed on."""
+    import datetime
+
+    from wbtm.models.registry import load_estimator
+
+    spec, corpus, _ = small()
+    TopicModel(spec, QUICK).fit(corpus, checkpoint_dir=tmp_path / "checkpoints")
+    with pytest.raises(CheckpointError, match=r"last\.pt: this is a training checkpoint.*"
+                                              r"pass <run>/<scene>/model\.pt"):
+        load_estimator(tmp_path / "checkpoints" / "last.pt")
+    TopicModel(spec, QUICK).fit(corpus).save(tmp_path / "run" / "model.pt")
+    with pytest.raises(CheckpointError, match=r"a folder.*pass the model\.pt inside it"):
+        load_estimator(tmp_path / "run")
+    (tmp_path / "junk.pt").write_bytes(b"not a checkpoint")
+    torch.save({"when": datetime.datetime(2026, 1, 1)}, tmp_path / "pickled.pt")
+    for name, why in (("junk.pt", "corrupt, truncated or of another format"),
+                      ("pickled.pt", "it holds a pickled datetime.datetime")):
+        with pytest.raises(CheckpointError, match=why) as err:
+            load_estimator(tmp_path / name)
+        assert "weights_only" not in str(err.value) and err.value.__cause__ is None
+
+
 def test_validation_messages():
     spec, corpus, _ = small()
     bad = Document(name="bad", human_words=np.array([0, 1]), timestamps=np.array([0.5, 0.2]),

@@ -50,18 +50,37 @@ def load_checkpoint(path: str | os.PathLike,
                     ) -> tuple[dict[str, torch.Tensor], dict[str, Any]]:
     """Read a checkpoint written by :func:`save_checkpoint`; returns ``(tensors, meta)``."""
     path = Path(path)
+    if path.is_dir():
+        hint = " (pass the model.pt inside it)" if (path / "model.pt").is_file() else ""
+        raise CheckpointError(f"{path}: a folder, expected a checkpoint file{hint}")
     if not path.is_file():
         raise CheckpointError(f"{path}: no such checkpoint file")
     try:
         payload = torch.load(path, map_location=map_location, weights_only=True)
     except Exception as exc:  # corrupt, truncated, or a pickle that is not plain data
-        raise CheckpointError(f"{path}: not a readable wbtm checkpoint ({exc})") from exc
+        raise CheckpointError(f"{path}: not a readable wbtm checkpoint ({_why(exc)}); use a "
+                              "model.pt written by wbtm-train") from None
     if not isinstance(payload, dict) or payload.get("format") != FORMAT:
         raise CheckpointError(f"{path}: not a wbtm checkpoint (format field missing or wrong)")
     if payload.get("version") != VERSION:
         raise CheckpointError(f"{path}: checkpoint version {payload.get('version')!r}, "
                               f"this wbtm reads version {VERSION}")
     return dict(payload["tensors"]), json.loads(payload["meta"])
+
+
+def _why(exc: Exception) -> str:
+    """What a failed ``torch.load`` means, in a few words. torch's own message is not passed on:
+    it advises loading with ``weights_only=False``, which would run any code the file holds."""
+    import pickle
+    import re
+
+    text = str(exc)
+    found = re.search(r"Unsupported global: GLOBAL ([\w.]+)", text)
+    if found:
+        return f"it holds a pickled {found.group(1)}, wbtm writes only tensors and JSON"
+    if isinstance(exc, pickle.UnpicklingError) or "zip archive" in text:
+        return "the file is corrupt, truncated or of another format"
+    return type(exc).__name__
 
 
 def require_compatible(path: str | os.PathLike, found: dict[str, Any],

@@ -49,11 +49,16 @@ def load_estimator(path: str | Path, device: str | None = None) -> Estimator:
     """Load a fitted estimator of any kind from its checkpoint."""
     from wbtm.models.checkpoint import CheckpointError, load_checkpoint
     from wbtm.models.hmm import HMM
-    from wbtm.models.topic_model import MODEL_KIND, TopicModel
+    from wbtm.models.topic_model import MODEL_KIND, TRAIN_KIND, TopicModel
 
     _, meta = load_checkpoint(path)
     if meta.get("model") == "hmm":
         return HMM.load(path, device=device)
     if meta.get("kind") == MODEL_KIND:
         return TopicModel.load(path, device=device)
-    raise CheckpointError(f"{path}: checkpoint of an unknown model kind")
+    if meta.get("kind") == TRAIN_KIND:
+        raise CheckpointError(f"{path}: this is a training checkpoint (the sampler's state, for "
+                              "resuming), not a fitted model; pass <run>/<scene>/model.pt")
+    raise CheckpointError(f"{path}: a wbtm checkpoint of no known model kind (found "
+                          f"{meta.get('kind') or meta.get('model')!r}); pass a model.pt written "
+                          "by wbtm-train")
