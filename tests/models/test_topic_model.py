@@ -177,6 +177,17 @@ def test_load_estimator_says_what_to_pass_instead(tmp_path):
         assert "weights_only" not in str(err.value) and err.value.__cause__ is None
 
 
+def test_a_corpus_of_another_run_is_a_corpus_mismatch():
+    from wbtm.models.base import CorpusMismatchError
+
+    spec, corpus, _ = small()
+    model = TopicModel(spec, QUICK).fit(corpus)
+    other = Corpus(corpus.documents, corpus.n_human_words + 5, corpus.n_object_words)
+    with pytest.raises(CorpusMismatchError, match=r"the corpus has \d+ human words, the model "
+                                                  r"was fitted on \d+: they come from different"):
+        model.infer(other)
+
+
 def test_validation_messages():
     spec, corpus, _ = small()
     bad = Document(name="bad", human_words=np.array([0, 1]), timestamps=np.array([0.5, 0.2]),

@@ -16,7 +16,12 @@ import numpy as np
 
 from wbtm.features.corpus import Corpus, Document
 
-__all__ = ["Assignment", "Candidate", "Estimator"]
+__all__ = ["Assignment", "Candidate", "CorpusMismatchError", "Estimator"]
+
+
+class CorpusMismatchError(ValueError):
+    """A corpus that does not fit a fitted model (another vocabulary size or feature layout):
+    the model and the corpus come from different runs."""
 
 
 @dataclass(frozen=True, eq=False)

@@ -62,7 +62,7 @@ from torch import Tensor
 
 from wbtm.features.corpus import MISSING_WORD, Corpus, Document
 from wbtm.inference.forward_backward import baum_welch_stats, posteriors, viterbi
-from wbtm.models.base import Assignment, Candidate
+from wbtm.models.base import Assignment, Candidate, CorpusMismatchError
 from wbtm.models.checkpoint import load_checkpoint, require_compatible, save_checkpoint
 from wbtm.models.monitor import TrainingMonitor
 
@@ -951,16 +951,16 @@ class HMM:
         _check_corpus(corpus)
         lay = self._layout(corpus, features, object_features)
         sig = self._signature(corpus, lay)
-        for k in ("n_human_words", "feature_dim"):
-            if sig[k] != self.layout_[k]:
-                raise ValueError(f"HMM: corpus {k} is {sig[k]}, the model was fitted with "
-                                 f"{self.layout_[k]}")
         act_obj = bool(self.layout_["action_object_view"])
         need_obj = act_obj or self.object_params_ is not None
-        if need_obj and lay["has_obj"] and \
-                sig["n_object_words"] != self.layout_["n_object_words"]:
-            raise ValueError(f"HMM: corpus n_object_words is {sig['n_object_words']}, the "
-                             f"model was fitted with {self.layout_['n_object_words']}")
+        keys = ("n_human_words", "feature_dim") + (
+            ("n_object_words",) if need_obj and lay["has_obj"] else ())
+        for k in keys:
+            if sig[k] != self.layout_[k]:
+                raise CorpusMismatchError(
+                    f"HMM: the corpus has {k} {sig[k]}, the model was fitted on "
+                    f"{self.layout_[k]}: they come from different runs (use the corpus the "
+                    "model was trained on)")
         if need_obj and not lay["has_obj"] and lay["gauss"]:
             # the model has objects, this corpus has none: nothing is emitted on that side
             lay = {**lay, "fo": [np.full((d.num_clips, self.layout_["object_feature_dim"]),

@@ -44,7 +44,7 @@ from wbtm.features.corpus import MISSING_WORD, Corpus, Document
 from wbtm.inference import gibbs
 from wbtm.inference import moments as _mom
 from wbtm.inference import time_model as _tm
-from wbtm.models.base import Assignment, Candidate
+from wbtm.models.base import Assignment, Candidate, CorpusMismatchError
 from wbtm.models.checkpoint import (
     CheckpointError,
     load_checkpoint,
@@ -208,12 +208,12 @@ class TopicModel:
             raise RuntimeError("TopicModel: call fit() or load() first")
 
     def _check_vocab(self, corpus: Corpus) -> None:
-        if corpus.n_human_words != self.n_human_words_:
-            raise ValueError(f"corpus.n_human_words: model was fitted with "
-                             f"{self.n_human_words_}, found {corpus.n_human_words}")
-        if self.spec.use_objects and corpus.n_object_words != self.n_object_words_:
-            raise ValueError(f"corpus.n_object_words: model was fitted with "
-                             f"{self.n_object_words_}, found {corpus.n_object_words}")
+        for side, found, fitted in (("human", corpus.n_human_words, self.n_human_words_),
+                                    ("object", corpus.n_object_words, self.n_object_words_)):
+            if found != fitted and (side == "human" or self.spec.use_objects):
+                raise CorpusMismatchError(
+                    f"the corpus has {found} {side} words, the model was fitted on {fitted}: "
+                    "they come from different runs (use the corpus the model was trained on)")
 
     def _compat(self, corpus: Corpus) -> dict:
         t = self.train_spec.to_dict()
