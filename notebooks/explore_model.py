@@ -142,7 +142,7 @@ else:
     ROOT = CACHE / "sim" / f"{SIM.preset}-{key}"
     if not (ROOT / ".complete").is_file():
         print("simulating into", ROOT)
-        simulate(SIM, ROOT)
+        simulate(SIM, ROOT, overwrite=True)  # a cache folder: one without .complete is redone
         (ROOT / ".complete").write_text("ok\n")
 dataset = open_dataset(ROOT)
 corpus, dictionaries = build_corpus(dataset, SCENE, FEATURES, cache_dir=CACHE, progress=False)

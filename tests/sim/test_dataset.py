@@ -158,3 +158,26 @@ def test_refuses_a_foreign_non_empty_folder(tmp_path, make_spec):
     with pytest.raises(ValueError, match="not empty"):
         simulate(make_spec(), tmp_path)
     assert (tmp_path / "notes.txt").read_text() == "mine"
+
+
+def test_replaces_an_earlier_dataset_only_with_overwrite(tmp_path, make_spec, caplog):
+    import logging
+
+    import pytest
+
+    from wbtm.data import DataError
+    from wbtm.sim.spec import SceneSplit
+
+    spec = make_spec(render=False, splits=[SceneSplit("office", 1, 0, 0, 1)])
+    simulate(spec, tmp_path)
+    files = {p: p.read_bytes() for p in tmp_path.rglob("*") if p.is_file()}
+    with pytest.raises(DataError, match=r"not empty: it holds a simulated dataset \(2 videos: "
+                                        r"office 2\); pass overwrite=true"):
+        simulate(make_spec(render=False, seed=9, splits=[SceneSplit("office", 1, 0, 0, 0)]),
+                 tmp_path)
+    assert {p: p.read_bytes() for p in tmp_path.rglob("*") if p.is_file()} == files
+    with caplog.at_level(logging.WARNING, logger="wbtm.sim.generate"):
+        simulate(make_spec(render=False, seed=9, splits=[SceneSplit("office", 1, 0, 0, 0)]),
+                 tmp_path, overwrite=True)
+    assert "replacing the simulated dataset there (2 videos: office 2)" in caplog.text
+    assert len(list((tmp_path / "office").iterdir())) == 1  # no stale recording left beside it

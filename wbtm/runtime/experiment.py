@@ -163,7 +163,7 @@ def run_robot_experiment(out: str | Path, dataset_root: str | Path | None = None
         sim = sim or experiment_sim_spec(progress=False)
         dataset_root = out / "dataset"
         log(f"simulating {sum(s.total for s in sim.splits)} recordings into {dataset_root}")
-        simulate(sim, dataset_root)
+        simulate(sim, dataset_root, overwrite=True)  # the experiment's own working copy
         seconds["simulate"] = time.perf_counter() - t0
     dataset = open_dataset(Path(dataset_root))
     scenes = [s for s in spec.scenes if s in dataset.scenes]

@@ -9,6 +9,7 @@ so files do not depend on the number of workers or their scheduling.
 
 from __future__ import annotations
 
+import logging
 import zlib
 from collections.abc import Iterator
 from concurrent.futures import ProcessPoolExecutor
@@ -29,6 +30,7 @@ from wbtm.data import (
     write_split,
     write_video,
 )
+from wbtm.data.errors import DataError
 from wbtm.sim.body import sample_subject
 from wbtm.sim.grammar import Activity, sample_activity
 from wbtm.sim.motion import MotionParams, Performance, perform
@@ -40,6 +42,8 @@ from wbtm.sim.views import CameraPose, camera_pose
 
 __all__ = ["VideoPlan", "GeneratedVideo", "plan_dataset", "generate_video", "simulate",
            "dataset_camera", "object_boxes"]
+
+log = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
@@ -210,27 +214,33 @@ def _write_one(args: tuple[SimSpec, VideoPlan, str]) -> dict:
             "forgotten": g.activity.forgotten}
 
 
-def _prepare_output(out: Path) -> None:
-    """Refuse a non-empty folder unless it holds an earlier simulated dataset, which is removed
-    (so that no stale recordings of another configuration stay beside the new ones)."""
+def _prepare_output(out: Path, overwrite: bool) -> None:
+    """Refuse a non-empty ``out``; with ``overwrite``, an earlier simulated dataset there is
+    removed first, saying what it held (so that no stale recordings of another configuration
+    stay beside the new ones). A folder that holds anything else is never touched."""
     import json
     import shutil
 
     if not out.exists():
         return
     if not out.is_dir():
-        raise ValueError(f"{out}: output path exists and is not a folder")
+        raise DataError(f"{out}: output path exists and is not a folder")
     entries = [p for p in out.iterdir() if not p.name.startswith(".")]
     if not entries:
         return
     meta = out / "wbtm_dataset.json"
     try:
-        ours = meta.is_file() and json.loads(meta.read_text()).get("generator") == "wbtm.sim"
+        doc = json.loads(meta.read_text()) if meta.is_file() else {}
     except ValueError:
-        ours = False
-    if not ours:
-        raise ValueError(f"{out}: folder is not empty and holds no earlier wbtm.sim dataset; "
-                         "choose an empty or new folder")
+        doc = {}
+    if not isinstance(doc, dict) or doc.get("generator") != "wbtm.sim":
+        raise DataError(f"{out}: folder is not empty and holds no earlier wbtm.sim dataset; "
+                        "choose an empty or new folder")
+    held = _held_videos(doc)
+    if not overwrite:
+        raise DataError(f"{out}: folder is not empty: it holds a simulated dataset ({held}); "
+                        "pass overwrite=true to replace it, or choose an empty or new folder")
+    log.warning("%s: replacing the simulated dataset there (%s)", out, held)
     for p in entries:
         if p.is_dir():
             shutil.rmtree(p)
@@ -238,19 +248,35 @@ def _prepare_output(out: Path) -> None:
             p.unlink()
 
 
-def simulate(spec: SimSpec, out: str | Path) -> Path:
+def _held_videos(meta: dict) -> str:
+    """``"12 videos: office 7, kitchen 5"`` from a simulated dataset's metadata."""
+    counts: dict[str, int] = {}
+    for v in meta.get("videos", []):
+        counts[str(v.get("scene"))] = counts.get(str(v.get("scene")), 0) + 1
+    total = sum(counts.values())
+    return f"{total} videos: " + ", ".join(f"{k} {n}" for k, n in counts.items()) if total \
+        else "no videos recorded"
+
+
+def simulate(spec: SimSpec, out: str | Path, overwrite: bool = False) -> Path:
     """Write a simulated dataset to ``out`` (created if needed) and return its path.
 
     Layout as the real Watch-n-Patch download: ``office/``, ``kitchen1/``, ``kitchen2/`` with
     ``data_HH-MM-SS`` recordings, labels under ``<scene>_class/``, ``<scene>_classname.mat``,
     ``<scene>_split.mat``, plus wbtm's ``wbtm_dataset.json`` (calibration at the generated
     resolution, the spec and difficulty knobs). Videos are generated in ``spec.n_jobs``
-    processes; the files do not depend on it. ``out`` must be empty, new, or an earlier
-    simulated dataset (which is replaced).
+    processes; the files do not depend on it. ``out`` must be empty or new; an earlier simulated
+    dataset there is replaced only with ``overwrite`` (anything else is never touched).
+
+    Raises
+    ------
+    DataError
+        ``out`` is a file, a non-empty folder (without ``overwrite``), or a folder that holds
+        something other than a simulated dataset.
     """
     spec = validate_spec(spec)
     out = Path(out)
-    _prepare_output(out)
+    _prepare_output(out, overwrite)
     out.mkdir(parents=True, exist_ok=True)
     plans = plan_dataset(spec)
     jobs = [(spec, p, str(out)) for p in plans]
