@@ -88,6 +88,39 @@ def test_misspelt_and_mistyped_values_are_clear_errors():
         model_spec({"name": "lsa"})
 
 
+def test_out_of_range_values_are_config_errors_naming_the_key():
+    """What fit() or simulate() would reject is a ConfigError when the config is converted."""
+    from wbtm.eval.spec import EvalSpec
+    from wbtm.models.registry import model_spec, train_spec
+    from wbtm.sim.spec import SceneSplit, SimSpec, validate_spec
+
+    with pytest.raises(ConfigError, match=r"^model\.n_action_topics: expected >= 2, found 1"):
+        model_spec({"name": "wbtm", "n_action_topics": 1})
+    with pytest.raises(ConfigError, match=r"^model\.n_iter: expected >= 0"):
+        model_spec({"name": "hmm", "n_iter": -1})
+    with pytest.raises(ConfigError, match=r"^train\.burn_in: expected in \[0, n_sweeps=10\)"):
+        train_spec({"n_sweeps": 10, "burn_in": 10})
+    with pytest.raises(ConfigError, match=r"^eval\.seeds: expected distinct seeds"):
+        to_spec({"seeds": []}, EvalSpec, "eval")  # named once, not "eval: eval.seeds"
+    with pytest.raises(ConfigError, match=r"sim\.splits\[0\]\.scene: expected a built-in "
+                                          r"scene \(office, kitchen\) or a scene file, found "
+                                          r"'garage'"):
+        validate_spec(SimSpec(splits=[SceneSplit("garage")]))
+
+
+@pytest.mark.skipif(__import__("torch").cuda.is_available(), reason="needs no CUDA")
+def test_a_device_torch_cannot_use_is_a_config_error_with_the_fix():
+    from wbtm.config import check_device
+    from wbtm.models.registry import train_spec
+
+    with pytest.raises(ConfigError, match=r"train\.device: 'cuda' requested, but this torch "
+                                          r".* sees no CUDA device; .* pass train\.device=cpu"):
+        train_spec({"device": "cuda"})
+    with pytest.raises(ConfigError, match=r"^device: expected a torch device"):
+        check_device("gpu0", "device")
+    assert check_device("cpu", "device") == "cpu"
+
+
 def _run(*args, cwd):
     return subprocess.run([sys.executable, "-c", "import sys; from wbtm.cli.train import main; "
                            "sys.argv[0] = 'wbtm-train'; main()", *args],

@@ -13,7 +13,7 @@ from typing import Any, TypeVar
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
-__all__ = ["ConfigError", "to_spec", "spec_to_dict"]
+__all__ = ["ConfigError", "to_spec", "spec_to_dict", "check_device"]
 
 T = TypeVar("T")
 
@@ -41,7 +41,8 @@ def to_spec(node: Any, cls: type[T], where: str) -> T:
         key = getattr(exc, "full_key", None)
         raise ConfigError(f"{where}{'.' + key if key else ''}: {msg}") from None
     except ValueError as exc:  # range checks in __post_init__
-        raise ConfigError(f"{where}: {exc}") from None
+        msg = str(exc)
+        raise ConfigError(msg if msg.startswith(f"{where}.") else f"{where}: {msg}") from None
 
 
 def _writable(node: DictConfig) -> DictConfig:
@@ -58,3 +59,24 @@ def _writable(node: DictConfig) -> DictConfig:
 def spec_to_dict(spec: Any) -> dict[str, Any]:
     """A spec dataclass as a plain JSON-serialisable dict (for checkpoints and caches)."""
     return dataclasses.asdict(spec)
+
+
+def check_device(device: str, where: str) -> str:
+    """``device`` if torch can compute on it here, else :class:`ConfigError` naming ``where``
+    (the key, e.g. ``train.device``) and the fix."""
+    import torch
+
+    try:
+        dev = torch.device(device)
+    except (RuntimeError, TypeError):
+        raise ConfigError(f"{where}: expected a torch device (cpu, cuda, cuda:N), found "
+                          f"{device!r}") from None
+    if dev.type == "cuda":
+        if not torch.cuda.is_available():
+            raise ConfigError(f"{where}: {device!r} requested, but this torch "
+                              f"({torch.__version__}) sees no CUDA device; install a CUDA "
+                              f"build of torch (README, Install) or pass {where}=cpu")
+        if dev.index is not None and dev.index >= torch.cuda.device_count():
+            raise ConfigError(f"{where}: {device!r} requested, but only "
+                              f"{torch.cuda.device_count()} CUDA device(s) are visible")
+    return device

@@ -364,7 +364,7 @@ def test_invalid_input_is_named():
     doc = Document("bad", np.array([0, 7]), np.array([0.25, 0.75]))
     with pytest.raises(ValueError, match="'bad'.*\\[0, 5\\)"):
         HMM(n_iter=1).fit(Corpus((doc,), 5))
-    with pytest.raises(ValueError, match="HMMSpec.emission"):
+    with pytest.raises(ValueError, match=r"model\.emission"):
         HMM(emission="poisson").fit(Corpus((doc,), 8))
 
 

@@ -171,7 +171,7 @@ class HMMSpec:
     def validate(self) -> HMMSpec:
         """Raise ``ValueError`` naming the parameter when a value is out of range."""
         def bad(name, expected):
-            raise ValueError(f"HMMSpec.{name}: expected {expected}, "
+            raise ValueError(f"model.{name}: expected {expected}, "
                              f"found {getattr(self, name)!r}")
         if self.n_action_topics < 1:
             bad("n_action_topics", "an integer >= 1")

@@ -6,7 +6,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from wbtm.config import ConfigError, to_spec
+from wbtm.config import ConfigError, check_device, to_spec
 from wbtm.models.base import Estimator
 
 __all__ = ["MODEL_NAMES", "build_estimator", "load_estimator", "model_spec", "train_spec"]
@@ -15,23 +15,38 @@ MODEL_NAMES = ("wbtm", "catm", "lda", "hmm")
 
 
 def model_spec(node: Any) -> Any:
-    """Validate a ``model`` config node against the spec of the model it names."""
+    """Validate a ``model`` config node against the spec of the model it names, value ranges
+    included (what ``fit`` would reject, reported before any work)."""
     name = (node or {}).get("name")
     if name == "hmm":
         from wbtm.models.hmm import HMMSpec
 
-        return to_spec(node, HMMSpec, "model")
+        return _in_range(to_spec(node, HMMSpec, "model"), HMMSpec.validate)
     if name in ("wbtm", "catm", "lda"):
-        from wbtm.models.spec import TopicModelSpec
+        from wbtm.models.spec import TopicModelSpec, validate_spec
 
-        return to_spec(node, TopicModelSpec, "model")
+        return _in_range(to_spec(node, TopicModelSpec, "model"), validate_spec)
     raise ConfigError(f"model.name: expected one of {list(MODEL_NAMES)}, found {name!r}")
 
 
 def train_spec(node: Any) -> Any:
-    from wbtm.models.spec import TrainSpec
+    """Validate a ``train`` config node, value ranges included, and that torch can use
+    ``train.device`` here."""
+    from wbtm.models.spec import TrainSpec, validate_train_spec
 
-    return to_spec(node, TrainSpec, "train")
+    spec = _in_range(to_spec(node, TrainSpec, "train"), validate_train_spec)
+    check_device(spec.device, "train.device")
+    return spec
+
+
+def _in_range(spec: Any, validate: Any) -> Any:
+    """``spec`` after ``validate(spec)``, whose ValueError (naming the key) becomes a
+    :class:`ConfigError`."""
+    try:
+        validate(spec)
+    except ValueError as exc:
+        raise ConfigError(str(exc)) from None
+    return spec
 
 
 def build_estimator(spec: Any, train: Any) -> Estimator:

@@ -1,6 +1,7 @@
 """The simulator's configuration: :class:`SimSpec` (also the schema of ``conf/sim/*.yaml``).
 
-Plain frozen dataclasses; no I/O except :func:`preset`, which reads a packaged preset file.
+Plain frozen dataclasses; no I/O except :func:`preset`, which reads a packaged preset file, and
+:func:`validate_spec`, which checks that a scene file exists.
 """
 
 from __future__ import annotations
@@ -74,10 +75,14 @@ class SimSpec:
 
 
 def validate_spec(spec: SimSpec) -> SimSpec:
-    """Check a spec at the edge; raise ValueError naming the parameter."""
+    """Check a spec at the edge; raise :class:`~wbtm.config.ConfigError` (a ValueError) naming
+    the parameter."""
+    from wbtm.config import ConfigError
+    from wbtm.sim.scene import BUILTIN_SCENES
+
     def need(ok: bool, name: str, expected: str, found) -> None:
         if not ok:
-            raise ValueError(f"sim.{name}: expected {expected}, found {found!r}")
+            raise ConfigError(f"sim.{name}: expected {expected}, found {found!r}")
 
     need(len(spec.splits) > 0, "splits", "at least one scene", spec.splits)
     seen = set()
@@ -85,6 +90,8 @@ def validate_spec(spec: SimSpec) -> SimSpec:
         for f in ("train_full", "train_forgotten", "test_full", "test_forgotten"):
             need(int(getattr(s, f)) >= 0, f"splits[{i}].{f}", "a count >= 0", getattr(s, f))
         need(s.total > 0, f"splits[{i}]", "at least one video", s.total)
+        need(s.scene in BUILTIN_SCENES or Path(s.scene).is_file(), f"splits[{i}].scene",
+             f"a built-in scene ({', '.join(BUILTIN_SCENES)}) or a scene file", s.scene)
         need(s.scene not in seen, f"splits[{i}].scene", "a scene listed once", s.scene)
         seen.add(s.scene)
     need(spec.duration_scale > 0, "duration_scale", "> 0", spec.duration_scale)
