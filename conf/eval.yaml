@@ -3,6 +3,7 @@
 # quicker `small`). Every method's model config comes from conf/model; n_action_topics=K sets all.
 defaults:
   - eval_schema
+  - eval_app       # job name, --help, logging (wbtm/cli/_app.py)
   - data: default
   - sim: bench
   - features: default
@@ -17,6 +18,3 @@ defaults:
 cache_dir: ""
 n_action_topics: null
 n_object_topics: null
-hydra:
-  job:
-    name: eval

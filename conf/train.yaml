@@ -3,6 +3,7 @@
 # Resume after an interruption: run again with hydra.run.dir=<the interrupted run's directory>.
 defaults:
   - train_schema
+  - train_app       # job name, --help, logging (wbtm/cli/_app.py)
   - data: default
   - features: default
   - model: wbtm
@@ -11,6 +12,3 @@ defaults:
 corpus: ""
 cache_dir: ""
 resume: true
-hydra:
-  job:
-    name: train

@@ -7,6 +7,7 @@
 #     data_root=DATA
 defaults:
   - watch_schema
+  - watch_app       # job name, --help, logging (wbtm/cli/_app.py)
   - runtime: default
   - source: replay
   - eval: default              # detection settings shared with wbtm-eval (frame_rule, locate...)

@@ -41,3 +41,9 @@ def test_skeleton_only_dataset(tmp_path):
     detections = [json.loads(line) for line in (run / "detections.jsonl").read_text().splitlines()]
     assert {d["method"] for d in detections} == {"catm", "hmm", "lda"}
     assert all(d["object_box"] is None and d["fo_correct"] is None for d in detections)
+    assert "office wbtm: not applicable" in (run / "eval.log").read_text()  # the log is kept
+    summary = json.loads((run / "summary.json").read_text())
+    assert summary["app"] == "wbtm-eval" and summary["status"] == "ok" and summary["simulated"]
+    assert summary["results"]["hmm"]["office"]["frame_acc"] == results["hmm"]["office"][
+        "frame_acc"]
+    assert summary["outputs"]["table.md"] == str(run / "table.md")

@@ -12,7 +12,7 @@ from wbtm.runtime.devices import DeviceSpec, open_pantilt
 from wbtm.runtime.safety import SafePanTilt, SafetySpec
 from wbtm.runtime.sim import SimCamera
 from wbtm.runtime.sources import Frame, FrameSource, ReplaySource, make_source
-from wbtm.runtime.watch import LaserPointer, Reminder, WatchSpec, watch
+from wbtm.runtime.watch import INF_THRESHOLD_HINT, LaserPointer, Reminder, WatchSpec, watch
 
 
 def _bodies(t, present, moving, seed=0):
@@ -138,7 +138,8 @@ def test_watch_idle_end_and_no_retrigger_while_still():
 
 def test_watch_says_why_there_is_no_reminder():
     """An activity that ends without a reminder writes a no_reminder line: the detection's
-    reason, class, score and threshold (an infinite threshold, "claim none", as null)."""
+    reason, class, score and threshold (an infinite threshold, "claim none", as "inf" with a
+    hint saying how to force one)."""
     from wbtm.inference.patching import Detection
 
     t = 300
@@ -152,8 +153,9 @@ def test_watch_says_why_there_is_no_reminder():
     watch(ReplaySource(video=video, images=False), det, WatchSpec(idle_s=2.0), out=out)
     line = json.loads(out.getvalue().splitlines()[0])
     assert line == {"event": "no_reminder", "reason": "below_threshold", "class_id": 19,
-                    "score": 0.25, "threshold": None, "frame_index": line["frame_index"],
-                    "time": line["time"]}
+                    "score": 0.25, "threshold": "inf", "hint": INF_THRESHOLD_HINT,
+                    "frame_index": line["frame_index"], "time": line["time"]}
+    assert "threshold=<value>" in INF_THRESHOLD_HINT
     # a claim without a box to point at, and a detector that keeps no detection
     det.last_detection = Detection("q", True, "detected", action_class=19, score=0.5,
                                    threshold=0.1)

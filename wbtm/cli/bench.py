@@ -9,13 +9,29 @@ from __future__ import annotations
 
 import importlib
 import json
+import logging
 import platform
 import time
 from dataclasses import dataclass, field
 
-from wbtm.cli._app import hydra_app, output_dir
+from wbtm.cli._app import hydra_app, output_dir, write_summary
 
 __all__ = ["main", "BenchApp", "SUITES"]
+
+log = logging.getLogger(__name__)
+
+HELP = """\
+wbtm-bench: every performance figure of wbtm with its baseline measured in the same run (the
+sampler against a naive time term, the HMM against hmmlearn, LDA against tomotopy, feature
+extraction, simulator, pointing and replay rates), printed as a table and saved as bench.json.
+
+Options that matter:
+  suites=[models,hmm]         only these suites (models, hmm, features, sim, runtime, eval)
+  quick=true                  small sizes (a smoke test, seconds)
+  threads=N                   torch threads (0: torch's default)
+
+Example:
+  wbtm-bench suites=[hmm] quick=true"""
 
 # suite name -> module providing benchmark(quick)
 SUITES = {
@@ -49,7 +65,7 @@ def run_suites(suites: list[str], quick: bool) -> list[dict]:
         t0 = time.perf_counter()
         for row in module.benchmark(quick=quick):
             rows.append({"suite": name, **row})
-        print(f"[{name}] done in {time.perf_counter() - t0:.1f} s", flush=True)
+        log.info("[%s] done in %.1f s", name, time.perf_counter() - t0)
     return rows
 
 
@@ -63,7 +79,7 @@ def format_rows(rows: list[dict]) -> str:
     return "\n".join(lines)
 
 
-@hydra_app("bench", BenchApp)
+@hydra_app("bench", BenchApp, HELP)
 def main(cfg) -> int:
     import torch
 
@@ -74,5 +90,8 @@ def main(cfg) -> int:
     info = {"machine": platform.processor() or platform.machine(), "python":
             platform.python_version(), "torch": torch.__version__, "threads":
             torch.get_num_threads(), "date": time.strftime("%Y-%m-%d"), "quick": bool(cfg.quick)}
-    (output_dir() / "bench.json").write_text(json.dumps({"info": info, "rows": rows}, indent=1))
+    path = output_dir() / "bench.json"
+    path.write_text(json.dumps({"info": info, "rows": rows}, indent=1))
+    write_summary(status="ok", suites=sorted({r["suite"] for r in rows}), figures=len(rows),
+                  machine=info, outputs={"bench": str(path)})
     return 0

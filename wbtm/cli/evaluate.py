@@ -11,15 +11,41 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import json
+import logging
 import os
 import shutil
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from wbtm.cli._app import hydra_app, output_dir
+from wbtm.cli._app import hydra_app, output_dir, write_summary
 
 __all__ = ["main", "EvalApp", "make_factory"]
+
+log = logging.getLogger(__name__)
+
+HELP = """\
+wbtm-eval: the paper's evaluation protocol. Per scene: features (cached), train HMM, LDA, CaTM
+and WBTM on the training split over seeds, score segmentation (Seg-Acc, Seg-AP, Frame-Acc) and
+forgotten action / object detection (FA-Acc, FO-Acc) on the test split, print Table I.
+
+Options that matter:
+  data.root=DIR               a dataset (Watch-n-Patch layout); without it the `sim` preset is
+                              simulated first (bench: about 20 minutes on 2 cores, cached)
+  experiment=demo             the small preset with one seed (about 5 minutes cold)
+  sim=small|bench|paper       the simulated preset when there is no data.root
+  eval.methods=[catm,wbtm]    the methods; eval.seeds=[0,1,2] the seeds
+  data.scenes=[office]        only these scenes
+  n_action_topics=K           K for every method; models.wbtm.temporal_weight=3 one setting
+  train=quick                 short sampler runs
+
+Examples:
+  wbtm-eval experiment=demo
+  wbtm-eval data.root=/data/watch-n-patch
+  wbtm-eval -m experiment=sweep_k hydra/launcher=joblib_local
+
+Writes results.json, table.md, runs.jsonl, detections.jsonl, predictions and pictures in the
+run directory (docs/results.md defines every metric)."""
 
 
 @dataclass
@@ -62,13 +88,11 @@ def make_factory(model_specs: dict[str, Any], train: Any, n_object_topics: int |
     return factory
 
 
-def _dataset_root(cfg: Any, cache: Path | None) -> Path:
-    from wbtm.config import to_spec
-    from wbtm.data.spec import DataSpec
-
-    data = to_spec(cfg.data, DataSpec, "data")
+def _dataset_root(cfg: Any, data: Any, cache: Path | None) -> Path:
+    """``data.root``, else the ``sim`` preset simulated into the cache (once per settings)."""
     if data.root:
         return Path(data.root).expanduser()
+    from wbtm.config import to_spec
     from wbtm.sim.generate import simulate
     from wbtm.sim.spec import SimSpec
 
@@ -80,7 +104,7 @@ def _dataset_root(cfg: Any, cache: Path | None) -> Path:
     if not done.is_file():
         # simulate beside the final folder and rename it into place: parallel sweep jobs may
         # race here, and an interrupted run must not leave a half dataset that looks complete
-        print(f"simulating the {spec.preset!r} preset into {root}", flush=True)
+        log.info("simulating the %r preset into %s", spec.preset, root)
         tmp = root.with_name(f"{root.name}.tmp-{os.getpid()}")
         simulate(spec, tmp)
         (tmp / ".complete").write_text("ok\n")
@@ -95,7 +119,7 @@ def _dataset_root(cfg: Any, cache: Path | None) -> Path:
     return root
 
 
-@hydra_app("eval", EvalApp)
+@hydra_app("eval", EvalApp, HELP)
 def main(cfg) -> int:
     from wbtm.cli.features import cache_path
     from wbtm.config import ConfigError, to_spec
@@ -108,6 +132,7 @@ def main(cfg) -> int:
     from wbtm.models.registry import model_spec, train_spec
 
     spec = to_spec(cfg.eval, EvalSpec, "eval")
+    data = to_spec(cfg.data, DataSpec, "data")
     features = to_spec(cfg.features, FeaturesSpec, "features")
     train = train_spec(cfg.train)
     models = {}
@@ -120,8 +145,9 @@ def main(cfg) -> int:
             models[method] = dataclasses.replace(models[method],
                                                  n_action_topics=int(cfg.n_action_topics))
     cache = cache_path(cfg.cache_dir)
-    dataset = open_dataset(_dataset_root(cfg, cache))
-    wanted = to_spec(cfg.data, DataSpec, "data").scenes or list(dataset.scenes)
+    root = _dataset_root(cfg, data, cache)
+    dataset = open_dataset(root)
+    wanted = data.scenes or list(dataset.scenes)
     scenes = []
     for name in wanted:
         if name not in dataset.scenes:
@@ -129,7 +155,15 @@ def main(cfg) -> int:
                               f"({sorted(dataset.scenes)})")
         corpus, _ = build_corpus(dataset, name, features, cache_dir=cache)
         scenes.append(scene_data(dataset, name, corpus))
-    results = run_protocol(scenes, make_factory(models, train, cfg.n_object_topics), spec,
-                           output_dir(), print)
-    print((output_dir() / "table.md").read_text())
+    run = output_dir()
+    results = run_protocol(scenes, make_factory(models, train, cfg.n_object_topics), spec, run,
+                           log.info)
+    print((run / "table.md").read_text())
+    headline = {method: {scene: {key: r[key] for key in ("frame_acc", "fa_acc", "fo_acc")}
+                         for scene, r in per_scene.items()}
+                for method, per_scene in results.items()}
+    write_summary(status="ok" if results else "no_results", data_root=str(root.resolve()),
+                  simulated=not data.root, seeds=list(spec.seeds),
+                  results=headline, outputs={name: str(run / name) for name in (
+                      "results.json", "table.md", "runs.jsonl", "detections.jsonl")})
     return 0 if results else 1

@@ -2,13 +2,34 @@
 
 from __future__ import annotations
 
+import logging
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from wbtm.cli._app import hydra_app, output_dir
+from wbtm.cli._app import hydra_app, output_dir, write_summary
 
 __all__ = ["main", "FeaturesApp", "default_cache_dir"]
+
+log = logging.getLogger(__name__)
+
+HELP = """\
+wbtm-features: turn a dataset's recordings into per-scene corpora: 20-frame clips, skeleton and
+object features, k-means dictionaries (fitted on the training split), one word per clip.
+Cached by config and data, so a second run with the same settings reads no frame.
+
+Options that matter:
+  data.root=DIR               the dataset (Watch-n-Patch layout; required)
+  data.scenes=[office]        only these scenes (default: all found)
+  features=skeleton_only      no object words (recordings without colour/depth frames)
+  features.n_jobs=N           worker processes
+  cache_dir=DIR|none          the cache (default: ~/.cache/wbtm)
+
+Example:
+  wbtm-features data.root=data/small
+
+Writes corpus/<scene>/ in the run directory (what wbtm-train corpus=... and wbtm-watch
+corpus=... take)."""
 
 
 def default_cache_dir() -> str:
@@ -34,7 +55,7 @@ def cache_path(value: str) -> Path | None:
     return Path(value or default_cache_dir()).expanduser()
 
 
-@hydra_app("features", FeaturesApp)
+@hydra_app("features", FeaturesApp, HELP)
 def main(cfg) -> int:
     from wbtm.config import ConfigError, to_spec
     from wbtm.data.spec import DataSpec
@@ -45,8 +66,11 @@ def main(cfg) -> int:
     spec = to_spec(cfg.features, FeaturesSpec, "features")
     if not data.root:
         raise ConfigError("data.root: the dataset folder is required (e.g. data.root=DIR)")
-    out = run_features(Path(data.root).expanduser(), spec, output_dir() / "corpus",
-                       cache_dir=cache_path(cfg.cache_dir), scenes=data.scenes or None)
+    root = Path(data.root).expanduser()
+    out = run_features(root, spec, output_dir() / "corpus", cache_dir=cache_path(cfg.cache_dir),
+                       scenes=data.scenes or None)
     for scene, folder in out.items():
-        print(f"{scene}: corpus in {folder}")
+        log.info("%s: corpus in %s", scene, folder)
+    write_summary(status="ok", data_root=str(root.resolve()),
+                  outputs={"corpus": {scene: str(folder) for scene, folder in out.items()}})
     return 0

@@ -8,13 +8,32 @@ model's own generative process (``generate.*``), which needs no data at all.
 
 from __future__ import annotations
 
+import logging
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from wbtm.cli._app import hydra_app, output_dir
+from wbtm.cli._app import hydra_app, output_dir, write_summary
 
 __all__ = ["main", "TrainApp", "GenerateSpec", "load_corpora"]
+
+log = logging.getLogger(__name__)
+
+HELP = """\
+wbtm-train: fit one model per scene on the training split (TensorBoard logs, atomic
+checkpoints; re-running in the same run directory resumes) and save <run>/<scene>/model.pt.
+
+Options that matter:
+  model=wbtm|catm|lda|hmm     the model (WBTM, its baselines)
+  data.root=DIR               a dataset: features extracted (or taken from the cache) first
+  corpus=DIR                  or a corpus folder written by wbtm-features (corpus/<scene>)
+  model.n_action_topics=K     action-topics K (model.n_object_topics=P: object-topics)
+  train.n_sweeps=N train.seed=S train.device=cuda
+  train=quick                 a short run
+With neither data.root nor corpus, it trains on a corpus drawn from the model (generate.*).
+
+Example:
+  wbtm-train model=wbtm data.root=data/small hydra.run.dir=runs/office"""
 
 
 @dataclass
@@ -83,13 +102,14 @@ def _train_part(corpus: Any) -> Any:
     return Corpus(docs, corpus.n_human_words, corpus.n_object_words, corpus.scene, corpus.meta)
 
 
-@hydra_app("train", TrainApp)
+@hydra_app("train", TrainApp, HELP)
 def main(cfg) -> int:
     from wbtm.models.monitor import TrainingMonitor
     from wbtm.models.registry import build_estimator, model_spec, train_spec
 
     spec, train = model_spec(cfg.model), train_spec(cfg.train)
     run = output_dir()
+    models = {}
     for scene, corpus in load_corpora(cfg, spec).items():
         model = build_estimator(spec, train)
         total = getattr(spec, "n_iter", None) or train.n_sweeps
@@ -104,7 +124,17 @@ def main(cfg) -> int:
         finally:
             monitor.close()
         path = model.save(run / scene / "model.pt")
-        print(f"{scene}: {len(corpus)} videos, log-likelihood per word "
-              f"{model.score(corpus):.4f}; model saved to {path}")
+        score = model.score(corpus)
+        log.info("%s: %d videos, log-likelihood per word %.4f; model saved to %s", scene,
+                 len(corpus), score, path)
         print(model.summary())
+        models[scene] = {"model": str(path), "videos": len(corpus),
+                         "loglik_per_word": round(score, 6)}
+    write_summary(status="ok", model=spec.name, data_root=_data_root(cfg),
+                  corpus=cfg.corpus or None, scenes=models)
     return 0
+
+
+def _data_root(cfg: Any) -> str | None:
+    root = (cfg.data or {}).get("root")
+    return str(Path(root).expanduser().resolve()) if root and not cfg.corpus else None

@@ -12,14 +12,43 @@ run ended normally, 2 on a configuration, data, checkpoint or device error, 130 
 
 from __future__ import annotations
 
+import logging
+import math
 import sys
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from wbtm.cli._app import hydra_app, output_dir
+from wbtm.cli._app import hydra_app, output_dir, write_summary
 
 __all__ = ["main", "WatchApp"]
+
+log = logging.getLogger(__name__)
+
+HELP = """\
+wbtm-watch: the deployed Watch-Bot. Watch a frame source (a replayed recording or a live
+Kinect), detect a forgotten action at the end of each activity with a trained model, print each
+reminder as a JSON line and point the laser at the object (the simulated rig or real hardware).
+
+Options that matter:
+  checkpoint=RUN/SCENE/model.pt   the model wbtm-train saved (required)
+  corpus=RUN/corpus/SCENE         the corpus folder of the same run (required)
+  source.path=DATA/office/data_HH-MM-SS   the recording to replay (source=replay)
+  source=kinect_bridge source._target_=my.Source   a live frame source (docs/hardware.md)
+  data_root=DATA                  the dataset: threshold, class names (default: the dataset a
+                                  replayed recording sits in)
+  runtime=sim                     the whole rig simulated (runtime.serial_url=ptsim://)
+  runtime.serial_url=/dev/ttyACM0 runtime=maestro   real hardware (ASCII firmware or Maestro)
+  threshold=X                     a fixed forget_score threshold instead of the calibrated one
+  device=cpu|cuda
+
+Example:
+  wbtm-watch source.path=data/small/office/data_10-56-19 runtime=sim \\
+    checkpoint=runs/office/office/model.pt corpus=runs/office/corpus/office
+
+Every JSON line also goes to events.jsonl in the run directory. Exit status 0, 2 on a
+configuration, data, checkpoint or device error, 130 after Ctrl-C, 143 after SIGTERM; the laser
+is off on every exit path."""
 
 
 @dataclass
@@ -80,12 +109,16 @@ def _camera(root: Path | None, source: Any) -> Any:
     return None
 
 
-@hydra_app("watch", WatchApp)
+@hydra_app("watch", WatchApp, HELP)
 def main(cfg) -> int:
-    from wbtm.config import ConfigError, to_spec
+    from omegaconf import OmegaConf
+
+    from wbtm.config import ConfigError, check_device, to_spec
     from wbtm.eval.spec import EvalSpec
+    from wbtm.models.base import CorpusMismatchError
     from wbtm.runtime.errors import Terminated
     from wbtm.runtime.spec import RuntimeSpec
+    from wbtm.runtime.watch import INF_THRESHOLD_HINT
 
     for key in ("checkpoint", "corpus"):
         if not cfg[key]:
@@ -93,10 +126,13 @@ def main(cfg) -> int:
                               "found nothing")
     runtime = to_spec(cfg.runtime, RuntimeSpec, "runtime")
     spec = to_spec(cfg.eval, EvalSpec, "eval")
+    check_device(cfg.device, "device")
     try:
         runtime.validate()
     except ValueError as exc:
         raise ConfigError(str(exc)) from None
+    checkpoint, corpus = Path(cfg.checkpoint).expanduser(), Path(cfg.corpus).expanduser()
+    status, detector, report = 0, None, None
     try:
         from wbtm.runtime.detector import ModelDetector
         from wbtm.runtime.sources import make_source
@@ -108,19 +144,46 @@ def main(cfg) -> int:
             raise ConfigError(str(exc)) from None
         root = _data_root(cfg, source)
         camera = _camera(root, source)
-        detector = ModelDetector.from_paths(
-            Path(cfg.checkpoint).expanduser(), Path(cfg.corpus).expanduser(), root, spec=spec,
-            threshold=cfg.threshold, camera=camera, device=cfg.device,
-            remind_without_box=bool(cfg.remind_without_box))
-        with open(output_dir() / "events.jsonl", "w") as log:
-            run_watch(runtime, source, detector, out=_Tee(sys.stdout, log), camera=camera)
+        try:
+            detector = ModelDetector.from_paths(
+                checkpoint, corpus, root, spec=spec, threshold=cfg.threshold, camera=camera,
+                device=cfg.device, remind_without_box=bool(cfg.remind_without_box))
+        except CorpusMismatchError as exc:
+            raise ConfigError(f"checkpoint={checkpoint} and corpus={corpus} do not belong "
+                              f"together: {exc}; pass the corpus folder of the run that trained "
+                              "the model (<run>/corpus/<scene>)") from None
+        cal = detector.calibration
+        log.info("forget_score threshold %s (%s)", cal.threshold,
+                 f"chosen on {cal.n_threshold_videos} training videos"
+                 if cal.n_threshold_videos else "given")
+        if cal.threshold == math.inf:
+            log.warning("threshold inf: %s", INF_THRESHOLD_HINT)
+        with open(output_dir() / "events.jsonl", "w") as events:
+            report = run_watch(runtime, source, detector, out=_Tee(sys.stdout, events),
+                               camera=camera)
     except KeyboardInterrupt:
-        print("wbtm-watch: interrupted (Ctrl-C); laser off", file=sys.stderr)
-        return 130
+        log.warning("wbtm-watch: interrupted (Ctrl-C); laser off")
+        status = 130
     except Terminated:
-        print("wbtm-watch: terminated (SIGTERM); laser off", file=sys.stderr)
-        return 143
-    return 0
+        log.warning("wbtm-watch: terminated (SIGTERM); laser off")
+        status = 143
+    figures = {} if report is None else {
+        "frames": report.n_frames, "activities": len(report.activities),
+        "reminders": [{"class": r.class_name, "object": r.object_name, "frame": r.frame_index}
+                      for r in report.reminders],
+        "pointing_success": [p.success for p in report.pointing]}
+    write_summary(status={0: "ok", 130: "interrupted", 143: "terminated"}[status],
+                  checkpoint=str(checkpoint.resolve()), corpus=str(corpus.resolve()),
+                  source=OmegaConf.to_container(cfg.source),
+                  threshold=None if detector is None
+                  else _json_float(detector.calibration.threshold),
+                  **figures, outputs={"events": str(output_dir() / "events.jsonl")})
+    return status
+
+
+def _json_float(x: float) -> float | str:
+    """A threshold for JSON: infinities as ``"inf"`` / ``"-inf"``."""
+    return x if math.isfinite(x) else ("inf" if x > 0 else "-inf")
 
 
 if __name__ == "__main__":

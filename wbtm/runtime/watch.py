@@ -27,7 +27,7 @@ from wbtm.runtime.safety import SafePanTilt
 from wbtm.runtime.sources import Frame
 
 __all__ = ["Detector", "Reminder", "WatchSpec", "WatchReport", "ActivityEnd", "watch",
-           "LaserPointer"]
+           "LaserPointer", "INF_THRESHOLD_HINT"]
 
 
 @dataclass(frozen=True)
@@ -130,16 +130,27 @@ def _speed(prev: Frame | None, cur: Frame) -> float:
     return float(np.median(d)) / (cur.time - prev.time)
 
 
+INF_THRESHOLD_HINT = ("no forget_score threshold claims a forgotten action on the training "
+                      "videos; pass threshold=<value> to force one")
+"""Said wherever the calibrated threshold is +inf (the watcher then never reminds)."""
+
+
 def _no_reminder(detection, f: Frame) -> dict:
     """The ``no_reminder`` event of an activity that ended without one: why (Algorithm 1's
     ``reason``, or ``no_object_box`` for a claim with nothing to point at), the best candidate's
-    class and score and the threshold (null where unknown or infinite)."""
+    class and score and the threshold (null where unknown; ``"inf"`` / ``"-inf"`` where
+    infinite, with :data:`INF_THRESHOLD_HINT` as ``hint`` for +inf)."""
     event = {"event": "no_reminder", "reason": "unknown", "class_id": None, "score": None,
              "threshold": None, "frame_index": f.index, "time": f.time}
     if detection is not None:
         d = detection.to_dict()  # non-finite scores and thresholds already null
         event.update(reason="no_object_box" if d["forgotten"] else d["reason"],
                      class_id=d["action_class"], score=d["score"], threshold=d["threshold"])
+        threshold = detection.threshold
+        if threshold is not None and math.isinf(threshold):
+            event["threshold"] = "inf" if threshold > 0 else "-inf"
+            if threshold > 0:
+                event["hint"] = INF_THRESHOLD_HINT
     return event
 
 
