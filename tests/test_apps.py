@@ -58,18 +58,19 @@ def _summary(run: Path) -> dict:
 # ------------------------------------------------------------------ group options
 
 def test_misspelt_preset_fails_before_any_work_and_lists_the_presets(tmp_path):
-    res = _run("simulate", "preset=tiny", f"out={tmp_path / 'ds'}",
+    # sim.n_jobs=1: an app that ignored the typo would start no worker processes
+    res = _run("simulate", "preset=tiny", "sim.n_jobs=1", f"out={tmp_path / 'ds'}",
                f"hydra.run.dir={tmp_path / 'run'}", cwd=tmp_path)
     line = _one_line_error(res, "simulate")
     assert "preset=tiny" in line and "valid: bench, paper, small" in line
     assert not (tmp_path / "ds").exists()
     summary = _summary(tmp_path / "run")
     assert summary["app"] == "wbtm-simulate" and summary["status"] == "error"
-    assert summary["overrides"][0] == "preset=tiny" and "preset=tiny" in summary["error"]
+    assert "preset=tiny" in summary["overrides"] and "preset=tiny" in summary["error"]
 
 
 def test_misspelt_experiment_fails_instead_of_running_the_bench_preset(tmp_path):
-    res = _run("eval", "experiment=demoo", f"cache_dir={tmp_path / 'cache'}",
+    res = _run("eval", "experiment=demoo", "sim.n_jobs=1", f"cache_dir={tmp_path / 'cache'}",
                f"hydra.run.dir={tmp_path / 'run'}", cwd=tmp_path, timeout=60)
     line = _one_line_error(res, "eval")
     assert "experiment=demoo" in line and "valid: demo, sweep_k" in line
