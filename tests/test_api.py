@@ -1,10 +1,13 @@
 """The public Python API: ``wbtm`` re-exports lazily, ``corpus_from_words`` builds a corpus from
-plain arrays and names bad input, and ``predict`` is ``infer``'s per-clip topics."""
+plain arrays and names bad input, ``predict`` is ``infer``'s per-clip topics, and the README's
+Python API example runs as written."""
 
 from __future__ import annotations
 
+import re
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -13,6 +16,7 @@ import wbtm
 from wbtm import HMM, TopicModel, TrainSpec, corpus_from_words
 from wbtm.features.corpus import MISSING_WORD
 
+ROOT = Path(__file__).resolve().parents[1]
 QUICK = TrainSpec(n_sweeps=8, burn_in=4, init_lda_sweeps=2, infer_sweeps=6, infer_burn_in=2)
 
 
@@ -89,3 +93,25 @@ def test_predict_is_the_per_clip_topic_of_infer(make):
         assert p.shape == (d.num_clips,) and p.dtype == np.int64
         np.testing.assert_array_equal(p, a.action_topics)
         np.testing.assert_array_equal(p, a.action_probs.argmax(-1))
+
+
+def _readme_api_example() -> str:
+    text = (ROOT / "README.md").read_text()
+    section = text.split("\n## Python API\n", 1)[1].split("\n## ", 1)[0]
+    blocks = re.findall(r"```python\n(.*?)```", section, flags=re.S)
+    assert blocks, "README.md: no ```python block under '## Python API'"
+    return blocks[0]
+
+
+def test_readme_python_api_example_runs(tmp_path, monkeypatch, capsys):
+    """The README's example as written, in an empty folder (it saves a model.pt there)."""
+    monkeypatch.chdir(tmp_path)
+    code = _readme_api_example()
+    assert len(code.strip().splitlines()) <= 15
+    namespace: dict = {}
+    exec(compile(code, "README.md (Python API)", "exec"), namespace)  # noqa: S102
+    assert (tmp_path / "model.pt").is_file()
+    assert float(capsys.readouterr().out) < 0  # the printed log-likelihood per word
+    topics, corpus = namespace["topics"], namespace["corpus"]
+    assert [t.shape for t in topics] == [(d.num_clips,) for d in corpus.documents]
+    assert type(namespace["same"]) is type(namespace["model"])
