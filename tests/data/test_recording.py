@@ -183,7 +183,8 @@ def test_reads_a_real_style_full_resolution_recording(tmp_path):
         "turn-off-monitor"]
     assert v.rgb(0).shape == (1080, 1920, 3) and v.depth(0).shape == (424, 512)
     assert v.depth(0).dtype == np.uint16
-    # the joints' own depth pixels agree with the camera model (NOTES section 4)
+    # the joints' own depth pixels agree with the camera model
+    # (docs/data-format.md, *Camera calibration*)
     px = v.camera.to_depth_pixels(v.joints[0])
     assert np.abs(px - np.round(px)).max() <= 0.5
 

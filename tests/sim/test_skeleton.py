@@ -1,5 +1,5 @@
 """Simulated skeletons are anatomically sane and as noisy as a real Kinect v2 recording
-(NOTES section 4), and the noise can be switched off."""
+(docs/data-format.md, *A real recording, measured*), and the noise can be switched off."""
 
 from __future__ import annotations
 
@@ -58,8 +58,8 @@ def test_noise_statistics_at_real_recording_levels(videos):
                                         walking=_walking(g), clean=clean))
     med = {k: float(np.nanmedian([r.get(k, np.nan) for r in rows])) for k in rows[0]}
     print({k: round(v, 4) for k, v in med.items()})
-    # NOTES section 4 (real recording): 0.76 tracked, CV 0.16, hand 0.05 / 0.28 m per frame,
-    # spine base 0.013 working / up to 0.1 walking, still-joint jitter about 2 mm
+    # docs/data-format.md, *A real recording, measured*: 0.76 tracked, CV 0.16, hand 0.05 / 0.28 m
+    # per frame, spine base 0.013 working / up to 0.1 walking, still-joint jitter about 2 mm
     assert 0.66 <= med["tracked_share"] <= 0.86
     assert abs(med["tracked_share"] + med["inferred_share"] - 1) < 1e-9
     assert 0.11 <= med["bone_cv_median"] <= 0.22

@@ -1,9 +1,9 @@
 """Kinect v2 camera geometry: camera-space points to depth and colour pixels and back.
 
 Pure functions of arrays on a frozen :class:`KinectCamera`; no I/O. Kinect images are mirrored
-relative to camera space (NOTES section 4): a point (x, y, z) in metres lands at depth pixel
-``u = cx - fx x / z, v = cy - fy y / z``. For colour, the point is first moved into the colour
-camera's frame by the depth-to-colour rotation and translation.
+relative to camera space (docs/data-format.md, *Camera calibration*): a point (x, y, z) in metres
+lands at depth pixel ``u = cx - fx x / z, v = cy - fy y / z``. For colour, the point is first moved
+into the colour camera's frame by the depth-to-colour rotation and translation.
 """
 
 from __future__ import annotations
@@ -51,7 +51,7 @@ class Intrinsics:
         return np.stack([x, y, z], axis=-1)
 
 
-# Calibration published with the Watch-n-Patch data (NOTES section 4).
+# Calibration published with the Watch-n-Patch data (docs/data-format.md, *Camera calibration*).
 _DEPTH = Intrinsics(365.196, 365.618, 266.845, 199.142, 512, 424)
 _COLOR = Intrinsics(1050.607, 1052.771, 983.721, 530.460, 1920, 1080)
 

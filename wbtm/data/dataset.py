@@ -105,7 +105,7 @@ def write_split(root: str | Path, scene: str, train: list[str] | tuple[str, ...]
 
 
 def open_dataset(root: str | Path) -> Dataset:
-    """Scan a dataset folder in the Watch-n-Patch layout (NOTES section 4).
+    """Scan a dataset folder in the Watch-n-Patch layout (docs/data-format.md, *Layout*).
 
     Scene folders are ``office``, ``kitchen1``, ``kitchen2`` and any folder ``X`` with a label
     folder ``<scene of X>_class``. Recordings are the sub-folders holding a ``body.mat``.

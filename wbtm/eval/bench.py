@@ -1,8 +1,8 @@
 """Benchmarks of the evaluation and detection code (wired into ``wbtm-bench`` by the CLI).
 
-Sizes follow the real data (NOTES 4, 6): a test split of 133 videos of about 900 frames, clips
-of 20 frames at step 1, a training bank of 129 videos. Inputs are synthetic and seeded; nothing
-is read from disk. ``benchmark(quick=True)`` finishes in well under 20 s.
+Sizes follow the real data (docs/data-format.md, *The dataset*): a test split of 133 videos of about
+900 frames, clips of 20 frames at step 1, a training bank of 129 videos. Inputs are synthetic and
+seeded; nothing is read from disk. ``benchmark(quick=True)`` finishes in well under 20 s.
 """
 
 from __future__ import annotations

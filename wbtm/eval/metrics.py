@@ -1,4 +1,5 @@
-"""The paper's evaluation metrics (Section V, NOTES section 5), as pure functions of arrays.
+"""The paper's evaluation metrics (Section V; docs/results.md, *The metrics*), as pure functions of
+arrays.
 
 From clips to frames, segments, and the five scores: Frame-Acc, Seg-Acc, Seg-AP, FA-Acc, FO-Acc.
 This module reads no files, runs no model and knows nothing of estimators: callers pass per-clip

@@ -72,7 +72,8 @@ PAPER_TABLE_I: dict[str, dict[str, dict[str, float | None]]] = {
         "wbtm": _paper((30.7, 28.5, 36.9, 24.4, 20.6)),
     },
 }
-"""The paper's Table I (NOTES 5) as fractions; None where the paper has no figure."""
+"""The paper's Table I (docs/results.md, *The metrics*) as fractions; None where the paper has no
+figure."""
 
 
 def _finite(values: Sequence[Any]) -> list[float]:

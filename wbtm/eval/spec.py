@@ -38,7 +38,7 @@ class EvalSpec:
         ``wbtm.features`` gives it ("start" would shift every topic by half a clip, 10 frames).
     threshold_videos : {"forgotten", "all"}
         Training videos the forget_score threshold is chosen on: those with a forgotten action
-        (the paper, NOTES 2.7) or every training video.
+        (the paper; docs/design.md, *Threshold and calibration*) or every training video.
     include_video_ends : bool
         Also try inserting the forgotten action before the first / after the last segment.
     min_run_clips : int

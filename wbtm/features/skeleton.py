@@ -9,7 +9,8 @@ every later frame, concatenated.
 
 Pure, vectorised numpy; no I/O, no image data, no dictionaries.
 
-Body-centred frame (NOTES section 4: without it, dictionaries encode the camera view):
+Body-centred frame (docs/design.md, *Skeleton features in a body-centred frame*: without it,
+dictionaries encode the camera view):
 ``up`` is the video's mean spine direction (SpineBase -> SpineShoulder), so a tilted camera
 does not matter and bending forward still shows; ``lateral`` is the mean of the hip and
 shoulder left-to-right vectors of the frame (moving-averaged over ``yaw_smoothing`` frames),

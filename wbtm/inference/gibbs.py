@@ -1,12 +1,13 @@
 """One Gibbs sweep of the topic models (WBTM / CaTM / LDA as switch sets), exact and batched.
 
-Partially collapsed Gibbs (NOTES 2.4): phi1 (K x Nw) and phi12 (K x P x No) are drawn from
-their Dirichlet posteriors once per sweep, so videos are conditionally independent and are all
-updated at once. Within a video the clips are coupled only through the time term, so the z1
-update scans positions in order, each step batched over videos, with the time term of every
-candidate topic maintained from running per-topic sums of timestamps (NOTES 2.3): O(K) work per
-clip for the update and O(K) for the logits. Without the time term z1 and z2 of all clips are
-drawn at once. z2_n (Eq. 2) depends only on z1_n, so it is always drawn at once.
+Partially collapsed Gibbs (docs/design.md, *Partially collapsed Gibbs and batching*): phi1 (K x Nw)
+and phi12 (K x P x No) are drawn from their Dirichlet posteriors once per sweep, so videos are
+conditionally independent and are all updated at once. Within a video the clips are coupled only
+through the time term, so the z1 update scans positions in order, each step batched over videos,
+with the time term of every candidate topic maintained from running per-topic sums of timestamps
+(docs/design.md, *Exact running time statistics*): O(K) work per clip for the update and O(K) for
+the logits. Without the time term z1 and z2 of all clips are drawn at once. z2_n (Eq. 2) depends
+only on z1_n, so it is always drawn at once.
 
 Full conditionals (Eq. 2 of the paper, phi explicit, time term tempered by the per-video
 weight w_d):
@@ -353,10 +354,10 @@ def init_state(hyper: Hyper, batch: Batch, generator: torch.Generator, lda_sweep
                log_phi1: torch.Tensor | None = None, log_phi12: torch.Tensor | None = None,
                mu: torch.Tensor | None = None, sigma: torch.Tensor | None = None,
                time=None) -> SamplerState:
-    """Initial state (NOTES 3): random topics, ``lda_sweeps`` plain LDA sweeps (alpha, beta),
-    v_d by inverse stick-breaking of the smoothed LDA proportions, mu / Sigma / theta by
-    moments. Globals passed in (inference with fixed globals) are kept and used in the LDA
-    sweeps instead of being sampled."""
+    """Initial state (docs/design.md, *Initialisation*): random topics, ``lda_sweeps`` plain LDA
+    sweeps (alpha, beta), v_d by inverse stick-breaking of the smoothed LDA proportions, mu / Sigma
+    / theta by moments. Globals passed in (inference with fixed globals) are kept and used in the
+    LDA sweeps instead of being sampled."""
     V, C = batch.n_videos, batch.n_positions
     K, P = hyper.n_action_topics, hyper.n_object_topics
     dev = batch.human.device

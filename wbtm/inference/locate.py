@@ -15,10 +15,10 @@ Two cues, tried in this order by :func:`locate_forgotten`:
    monitor left on) shows no depth change and falls to the second cue.
 2. **The paper's rule** (:func:`locate_object`):
 
-Segment the frame into superpixels (scikit-image SLIC or Felzenszwalb: opencv-contrib's
-structured edges are not available, NOTES 7), select the superpixels nearest to the object
-extracted in the query and to the object of the retrieved training segment, merge the adjacent
-selected ones and box the largest connected region.
+Segment the frame into superpixels (scikit-image SLIC or Felzenszwalb: opencv-contrib's structured
+edges are not available, docs/design.md, *Where the object is*), select the superpixels nearest to
+the object extracted in the query and to the object of the retrieved training segment, merge the
+adjacent selected ones and box the largest connected region.
 
 "Nearest", as decided here (the paper leaves it open):
 

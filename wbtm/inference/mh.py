@@ -1,4 +1,5 @@
-"""Metropolis-Hastings updates of the stick-breaking vectors v_d (NOTES 2.5).
+"""Metropolis-Hastings updates of the stick-breaking vectors v_d (docs/design.md,
+*Metropolis-Hastings for v*).
 
 Target per video: N(v | mu, Sigma) * prod_k pi1_k(v1)^n1_k * prod_p pi2_p(v2)^n2_p (given the
 topic counts). Both kernels propose the whole vector and accept or reject it once, so they are

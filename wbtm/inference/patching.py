@@ -12,7 +12,8 @@ This module reads no images and no files, and never looks inside a model: locati
 in the current frame (steps 8-10) is :mod:`wbtm.inference.locate`, called by whoever holds the
 frames.
 
-Decisions the paper leaves open (NOTES 2.7, 2.8), fixed here:
+Decisions the paper leaves open (docs/design.md, *Eq. 3 and the forgotten-action ranking*,
+*Threshold and calibration*, *forget_score windows*), fixed here:
 
 * Segment frames follow the clip-to-frame rule of the evaluation
   (:func:`wbtm.eval.metrics.frame_clip_index`, ``frame_rule`` "start" or "centre"; "majority"
@@ -564,9 +565,10 @@ def choose_threshold(
     candidate, score None or NaN, always claims none). Claiming is correct when
     ``correct_if_claimed``; claiming none is correct for a full video (``is_forgotten`` False).
     Thresholds tried: the lowest score (claim every video with a score), the midpoints between
-    consecutive distinct scores, and +inf (claim none). Among equally good thresholds the
-    largest is returned: on forgotten videos only (the paper's choice, NOTES 2.7) this is the
-    most conservative one that keeps every correct detection, rather than -inf.
+    consecutive distinct scores, and +inf (claim none). Among equally good thresholds the largest is
+    returned: on forgotten videos only (the paper's choice; docs/design.md,
+    *Threshold and calibration*) this is the most conservative one that keeps every correct
+    detection, rather than -inf.
     """
     n = len(scores)
     if len(correct_if_claimed) != n or len(is_forgotten) != n:

@@ -1,7 +1,7 @@
 """Logistic stick-breaking between v_d (R^(K-1)) and pi_d (the K-simplex), in log space.
 
 pi_k = sigmoid(v_k) prod_{j<k} sigmoid(-v_j) for k < K, pi_K = prod_{j<K} sigmoid(-v_j)
-(NOTES 1). Pure tensor functions; no sampling, no config.
+(docs/design.md, *The model*). Pure tensor functions; no sampling, no config.
 """
 
 from __future__ import annotations

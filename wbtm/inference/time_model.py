@@ -1,14 +1,16 @@
-"""The relative-time model Omega (NOTES 2.1, 2.3): log-densities, pair statistics, moment
-estimates, and the coefficients that turn running per-topic sums of timestamps into the time
-term of the z1 full conditional.
+"""The relative-time model Omega (docs/design.md, *Relative-time distribution (Omega)*,
+*Exact running time statistics*): log-densities, pair statistics, moment estimates, and the
+coefficients that turn running per-topic sums of timestamps into the time term of the z1 full
+conditional.
 
 Omega(t_mn | theta_ab) for a clip m of topic a and a clip n of topic b, t_mn = t_m - t_n:
 ``b_ab N+(t_mn | mean_pos_ab, var_pos_ab)`` if m is after n, ``(1 - b_ab) N-(t_mn | mean_neg_ab,
 var_neg_ab)`` if m is before n, where N+ / N- are normals optionally renormalised over their
 half-line. "After" is by position (ties in time broken by position).
 
-Because log N(t_m - t_n | s, var) is a quadratic in t_n, the sum over every clip m of topic l
-on one side of n needs only (count, sum t_m, sum t_m^2) of those clips (NOTES 2.3).
+Because log N(t_m - t_n | s, var) is a quadratic in t_n, the sum over every clip m of topic l on one
+side of n needs only (count, sum t_m, sum t_m^2) of those clips (docs/design.md,
+*Exact running time statistics*).
 
 Pure tensor functions: no sampling, no config, no logging, no I/O.
 Shapes: V videos, C clips, K action-topics.

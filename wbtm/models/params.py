@@ -92,7 +92,8 @@ class Batch:
 
 @dataclass(frozen=True, eq=False)
 class TimeTables:
-    """Parameters theta of the K^2 relative-time distributions Omega (NOTES 2.1).
+    """Parameters theta of the K^2 relative-time distributions Omega (docs/design.md,
+    *Relative-time distribution (Omega)*).
 
     Entry ``[a, b]`` describes t_mn = t_m - t_n for a clip m of topic a and a clip n of topic b.
     "m after n" is decided by position in the video (equal to t_m > t_n for strictly
@@ -131,7 +132,7 @@ class SamplerState:
     log_pi1 : (V, K) float64
     log_pi2 : (V, P) float64 or None
     log_phi1 : (K, Nw) float64
-        The current draw of phi1 (partially collapsed Gibbs, NOTES 2.4).
+        The current draw of phi1 (docs/design.md, *Partially collapsed Gibbs and batching*).
     log_phi12 : (K, P, No) float64 or None
     mu : (D,) float64 or None
     sigma : (D, D) float64 or None

@@ -47,13 +47,13 @@ class TopicModelSpec:
         (phi12, K x P x No) distributions; 0.01 in the paper.
     alpha : float
         Symmetric Dirichlet prior of pi1_d / pi2_d when ``use_correlation`` is False (LDA), and
-        of the LDA sweeps that initialise every model (NOTES 3).
+        of the LDA sweeps that initialise every model (docs/design.md, *Initialisation*).
     use_objects, use_correlation, use_time : bool
         Object side (z2, phi12); logistic-normal prior v_d ~ N(mu, Sigma) through stick-breaking
         (else pi_d ~ Dir(alpha)); pairwise relative-time term Omega.
     temporal_weight : float
-        Exponent c on the time term (NOTES 2.2), applied per pair of clips as set by
-        ``temporal_weight_mode``.
+        Exponent c on the time term (docs/design.md, *Temporal weight*), applied per pair of clips
+        as set by ``temporal_weight_mode``.
     temporal_weight_mode : str
         ``"clip_overlap"``: c times the share of a clip's frames it does not share with the next
         clip (step / clip length, from the documents' frame ranges; 1/20 for 20-frame clips at
@@ -85,8 +85,9 @@ class TopicModelSpec:
     mh_rw_scale : float
         Random-walk step scale (see above).
     forgotten_word_term : str
-        Word term of Eq. 3 in :meth:`TopicModel.forgotten_candidates`: ``"pair_mass"`` (log
-        fraction of training clips assigned to (k, p), NOTES 2.6) or ``"none"``.
+        Word term of Eq. 3 in :meth:`TopicModel.forgotten_candidates`: ``"pair_mass"`` (log fraction
+        of training clips assigned to (k, p); docs/design.md,
+        *Eq. 3 and the forgotten-action ranking*) or ``"none"``.
     draw_dtype : str
         Precision of the draws made for all clips at once (z2; z1 without the time term):
         ``"float64"`` (default) or ``"float32"`` (about 2x faster, probabilities rounded to
@@ -134,7 +135,7 @@ class TrainSpec:
         Sweeps before the phi counts start being averaged into the fitted globals.
     init_lda_sweeps : int
         Plain LDA sweeps (alpha, beta1, beta12 of the model spec) from random topics before the
-        first model sweep (NOTES 3).
+        first model sweep (docs/design.md, *Initialisation*).
     checkpoint_every : int
         Sweeps between checkpoints when ``fit`` gets a ``checkpoint_dir`` (0: only at the end).
     infer_sweeps, infer_burn_in : int

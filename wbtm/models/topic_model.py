@@ -513,14 +513,14 @@ class TopicModel:
                              boundary_times: np.ndarray) -> list[Candidate]:
         """Eq. 3 of the paper for every missing action-topic k, object-topic p and boundary.
 
-        ``log_score = log pi1_d[k] + log pi2_d[p] + w log p(t_s | z1, theta)
-        + log mass(k, p)``: pi from ``assignment`` (uniform where absent); the time term
-        scores a clip of topic k inserted at t_s against every clip of the document in both
-        pair directions (weight w as for a video of N_d + 1 clips; clips at exactly t_s count
-        as before it; absent without time); the
-        word term is the fraction of training clips assigned to (k, p) (``forgotten_word_term
-        = "pair_mass"``, NOTES 2.6; the paper's marginal sum is identically 1) or 0
-        (``"none"``). Without objects ``object_topic`` is None. Best first.
+        ``log_score = log pi1_d[k] + log pi2_d[p] + w log p(t_s | z1, theta) + log mass(k, p)``: pi
+        from ``assignment`` (uniform where absent); the time term scores a clip of topic k inserted
+        at t_s against every clip of the document in both pair directions (weight w as for a video
+        of N_d + 1 clips; clips at exactly t_s count as before it; absent without time); the word
+        term is the fraction of training clips assigned to (k, p) (``forgotten_word_term =
+        "pair_mass"``, docs/design.md, *Eq. 3 and the forgotten-action ranking*; the paper's
+        marginal sum is identically 1) or 0 (``"none"``). Without objects ``object_topic`` is None.
+        Best first.
         """
         self._check_fitted()
         K = self.n_action_topics

@@ -1,11 +1,11 @@
 """Kinect v2 tracking artefacts on clean skeletons: inferred joints, slowly varying pose-dependent
 errors, jitter, hand glitches, lost frames and bodies leaving the field of view.
 
-Levels follow a real Watch-n-Patch recording (NOTES section 4): about 76% of joints tracked and
-24% inferred, median bone-length coefficient of variation about 0.16, right-hand speed median
-about 0.05 m per frame (90th percentile 0.28), spine-base speed about 0.013 m per frame while
-working, jitter of a still joint about 2 mm. Pure functions of arrays and a numpy Generator;
-knows nothing of scenes, rendering or files.
+Levels follow a real Watch-n-Patch recording (docs/data-format.md, *A real recording, measured*):
+about 76% of joints tracked and 24% inferred, median bone-length coefficient of variation about
+0.16, right-hand speed median about 0.05 m per frame (90th percentile 0.28), spine-base speed about
+0.013 m per frame while working, jitter of a still joint about 2 mm. Pure functions of arrays and a
+numpy Generator; knows nothing of scenes, rendering or files.
 """
 
 from __future__ import annotations
@@ -179,7 +179,8 @@ def track_skeleton(cam_joints: np.ndarray, rng: np.random.Generator, params: Noi
 def skeleton_statistics(joints: np.ndarray, states: np.ndarray,
                         walking: np.ndarray | None = None,
                         clean: np.ndarray | None = None) -> dict[str, float]:
-    """The NOTES section 4 statistics of one skeleton sequence.
+    """The statistics of docs/data-format.md, *A real recording, measured*, of one skeleton
+    sequence.
 
     joints (T, 25, 3) with NaN where untracked, states (T, 25); ``walking`` (T,) marks frames
     where the person walks (spine-base speed is reported for working and walking separately);

@@ -42,11 +42,11 @@ class SimSpec:
         and 512x424. ``jpeg_quality`` of the colour frames.
     Difficulty knobs (recorded in the dataset metadata)
         ``noise_scale`` multiplies all skeleton tracking errors (1.0: the levels of a real
-        recording, NOTES section 4); ``inferred_rate`` base share of inferred joints before
-        occlusion; ``subject_variation`` spread of body sizes, tempo, handedness;
-        ``view_jitter`` camera placement spread around the scene's views; ``motion_variation``
-        keyframe timing/target spread; ``fidget_prob`` chance of an unlabelled action-like
-        movement between actions (ambiguity); ``depth_noise_mm`` depth noise sd at 1 m;
+        recording, docs/data-format.md, *A real recording, measured*); ``inferred_rate`` base share
+        of inferred joints before occlusion; ``subject_variation`` spread of body sizes, tempo,
+        handedness; ``view_jitter`` camera placement spread around the scene's views;
+        ``motion_variation`` keyframe timing/target spread; ``fidget_prob`` chance of an unlabelled
+        action-like movement between actions (ambiguity); ``depth_noise_mm`` depth noise sd at 1 m;
         ``color_noise`` colour pixel noise sd.
     Execution
         ``n_jobs`` worker processes (videos in parallel), ``progress`` shows a tqdm bar.
