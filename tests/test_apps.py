@@ -182,6 +182,23 @@ def test_training_checkpoint_given_to_watch_says_pass_model_pt(bundle, tmp_path)
     assert "pass <run>/<scene>/model.pt" in line
 
 
+def test_missing_corpus_folder_is_one_line_saying_what_to_pass(bundle, tmp_path):
+    res = _run("train", f"corpus={tmp_path / 'nowhere'}", f"hydra.run.dir={tmp_path / 'run'}",
+               cwd=tmp_path)
+    line = _one_line_error(res, "train")
+    assert f"{tmp_path / 'nowhere' / 'corpus.json'}: no saved corpus here" in line
+    assert "<run>/corpus/<scene>" in line
+
+
+def test_a_source_that_cannot_be_built_is_one_line_naming_it(bundle, tmp_path):
+    res = _run("watch", "source=kinect_bridge", "source._target_=no_such_module.KinectSource",
+               "runtime=sim", f"checkpoint={bundle['checkpoint']}", f"corpus={bundle['corpus']}",
+               f"hydra.run.dir={tmp_path / 'run'}", cwd=tmp_path)
+    line = _one_line_error(res, "watch")
+    assert "source._target_=no_such_module.KinectSource: cannot build it" in line
+    assert "HYDRA_FULL_ERROR" not in line
+
+
 # ------------------------------------------------------------------ help, log, summary
 
 @pytest.mark.parametrize("app", sorted(APPS))

@@ -154,8 +154,9 @@ def main(cfg) -> int:
                               "the model (<run>/corpus/<scene>)") from None
         cal = detector.calibration
         log.info("forget_score threshold %s (%s)", cal.threshold,
-                 f"chosen on {cal.n_threshold_videos} training videos"
-                 if cal.n_threshold_videos else "given")
+                 "given" if cfg.threshold is not None else
+                 f"chosen on {cal.n_threshold_videos} training videos" if cal.n_threshold_videos
+                 else "no training video with a forgotten action to choose it on")
         if cal.threshold == math.inf:
             log.warning("threshold inf: %s", INF_THRESHOLD_HINT)
         with open(output_dir() / "events.jsonl", "w") as events:

@@ -154,15 +154,15 @@ def load_corpus(folder: Path) -> tuple[Corpus, dict[str, Dictionary], dict | Non
 
     Raises
     ------
-    FileNotFoundError
-        No ``corpus.json`` in ``folder``.
     CorpusFormatError
-        Wrong format or version, missing arrays, inconsistent lengths.
+        No ``corpus.json`` in ``folder``, wrong format or version, missing arrays, inconsistent
+        lengths.
     """
     folder = Path(folder)
     jpath = folder / "corpus.json"
     if not jpath.is_file():
-        raise FileNotFoundError(f"{jpath}: no saved corpus here")
+        raise CorpusFormatError(f"{jpath}: no saved corpus here; pass a corpus folder written by "
+                                "wbtm-features or wbtm-train (<run>/corpus/<scene>)")
     try:
         doc = json.loads(jpath.read_text())
     except ValueError as exc:

@@ -141,7 +141,11 @@ def make_source(cfg: Mapping[str, Any] | Any) -> FrameSource:
     try:
         src = instantiate(cfg, _convert_="all")
     except Exception as e:
-        raise ValueError(f"source._target_={target}: cannot build it: {e}") from e
+        # Hydra's lines name the problem; its advice about HYDRA_FULL_ERROR is not ours
+        why = " ".join(line.strip() for line in str(e).splitlines()
+                       if line.strip() and not line.startswith("full_key:"))
+        why = why.replace(", set env var HYDRA_FULL_ERROR=1 to see chained exception.", "")
+        raise ValueError(f"source._target_={target}: cannot build it: {why}") from e
     if not isinstance(src, FrameSource):
         raise TypeError(f"source._target_={target}: built a {type(src).__name__}, which has "
                         "no __iter__/close (expected a FrameSource)")
