@@ -156,6 +156,12 @@ def test_watch_says_why_there_is_no_reminder():
                     "score": 0.25, "threshold": "inf", "hint": INF_THRESHOLD_HINT,
                     "frame_index": line["frame_index"], "time": line["time"]}
     assert "threshold=<value>" in INF_THRESHOLD_HINT
+    # no missing topic: the threshold did not decide, so no hint about it
+    det.last_detection = Detection("q", False, "all_topics_present", threshold=math.inf)
+    out = io.StringIO()
+    watch(ReplaySource(video=video, images=False), det, WatchSpec(idle_s=2.0), out=out)
+    line = json.loads(out.getvalue().splitlines()[0])
+    assert line["threshold"] == "inf" and "hint" not in line
     # a claim without a box to point at, and a detector that keeps no detection
     det.last_detection = Detection("q", True, "detected", action_class=19, score=0.5,
                                    threshold=0.1)

@@ -139,7 +139,8 @@ def _no_reminder(detection, f: Frame) -> dict:
     """The ``no_reminder`` event of an activity that ended without one: why (Algorithm 1's
     ``reason``, or ``no_object_box`` for a claim with nothing to point at), the best candidate's
     class and score and the threshold (null where unknown; ``"inf"`` / ``"-inf"`` where
-    infinite, with :data:`INF_THRESHOLD_HINT` as ``hint`` for +inf)."""
+    infinite, with :data:`INF_THRESHOLD_HINT` as ``hint`` where +inf is why nothing was
+    claimed)."""
     event = {"event": "no_reminder", "reason": "unknown", "class_id": None, "score": None,
              "threshold": None, "frame_index": f.index, "time": f.time}
     if detection is not None:
@@ -149,7 +150,7 @@ def _no_reminder(detection, f: Frame) -> dict:
         threshold = detection.threshold
         if threshold is not None and math.isinf(threshold):
             event["threshold"] = "inf" if threshold > 0 else "-inf"
-            if threshold > 0:
+            if threshold > 0 and event["reason"] == "below_threshold":
                 event["hint"] = INF_THRESHOLD_HINT
     return event
 
