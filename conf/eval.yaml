@@ -1,5 +1,5 @@
 # wbtm-eval: the paper's protocol on data.root=DIR (or, with no root, on the simulated `sim`
-# preset: `bench` by default, the benchmark the README reports; experiment=demo uses the
+# preset: `bench` by default, the benchmark of docs/results.md; experiment=demo uses the
 # quicker `small`). Every method's model config comes from conf/model; n_action_topics=K sets all.
 defaults:
   - eval_schema

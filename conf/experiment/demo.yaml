@@ -1,5 +1,5 @@
 # @package _global_
-# The README's demo: the small simulated preset, one seed, features in two processes.
+# The README's demo (make demo): the small simulated preset, one seed, features in two processes.
 # First run: simulate + extract (cached under cache_dir), then train and evaluate all four methods.
 defaults:
   - override /sim: small

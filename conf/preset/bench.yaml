@@ -1,4 +1,4 @@
 # @package _global_
-# Shorthand for sim=bench (wbtm-simulate preset=bench out=DIR, as the simulator issue asks).
+# Shorthand for sim=bench (wbtm-simulate preset=bench out=DIR).
 defaults:
   - override /sim: bench

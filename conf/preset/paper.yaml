@@ -1,4 +1,4 @@
 # @package _global_
-# Shorthand for sim=paper (wbtm-simulate preset=paper out=DIR, as the simulator issue asks).
+# Shorthand for sim=paper (wbtm-simulate preset=paper out=DIR).
 defaults:
   - override /sim: paper

@@ -1,4 +1,4 @@
 # @package _global_
-# Shorthand for sim=small (wbtm-simulate preset=small out=DIR, as the simulator issue asks).
+# Shorthand for sim=small (wbtm-simulate preset=small out=DIR).
 defaults:
   - override /sim: small

@@ -41,7 +41,8 @@ def test_tracked_box_overlaps_the_held_object(interaction):
     Measured on this scene (seeds 0, 1, 2): 100% of the 21 clips lying wholly in the carrying
     phase (90-95% before candidate regions grew over their depth); every such clip has an
     object. The test asks for 80%. The simulator's rendered recordings are measured in
-    ``test_truth.py`` and ``scripts/tracking_rate.py`` (rates in the README).
+    ``test_truth.py`` and ``scripts/tracking_rate.py`` (rates in docs/results.md,
+    *Interactive-object tracking*).
     """
     tracks, gt, held = interaction
     clips = make_clips(60, 20, 1)

@@ -276,8 +276,8 @@ def test_planted_recovery_wbtm_beats_lda():
     three corpora: single runs can stop in a local mode that merges a look-alike pair).
 
     Temporal weight c = 1 (c / (N_d - 1)): on these corpora, drawn from the model itself with
-    60 independent clips per video, c = 1 recovers best (0.67 at the default c = 3, which the
-    simulated RGB-D benchmark's training split prefers, see the README)."""
+    60 independent clips per video, c = 1 recovers best (0.67 at c = 3, which the simulated
+    bench preset's training split prefers; docs/design.md, *Temporal weight*)."""
     spec = preset("wbtm", n_action_topics=4, n_object_topics=3, temporal_weight=1.0)
     train = TrainSpec(n_sweeps=60, burn_in=30, init_lda_sweeps=3, infer_sweeps=20,
                       infer_burn_in=10, seed=0)
