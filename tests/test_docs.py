@@ -95,6 +95,20 @@ def test_license_and_citation():
     assert paper["year"] == 2016 and cff["license"] == "MIT"
 
 
+_PAGES = ["README.md", "CHANGELOG.md", "scripts/README.md", "notebooks/README.md",
+          *sorted(f"docs/{p.name}" for p in (ROOT / "docs").glob("*.md"))]
+
+
+@pytest.mark.parametrize("page", _PAGES)
+def test_every_repository_path_a_page_names_exists(page):
+    """`wbtm/...`, `tests/...`, `conf/...` paths quoted in the guides are real files or folders
+    (they go stale when code moves)."""
+    text = (ROOT / page).read_text()
+    paths = re.findall(r"`((?:wbtm|tests|conf|scripts|docs|notebooks)/[\w./-]*?)`", text)
+    missing = [p for p in paths if "<" not in p and not (ROOT / p.rstrip("/")).exists()]
+    assert missing == [], f"{page}: {missing}"
+
+
 @pytest.mark.parametrize("page", sorted(p.name for p in (ROOT / "docs").glob("*.md")))
 def test_docs_pages_link_only_to_files_that_exist(page):
     text = (ROOT / "docs" / page).read_text()
