@@ -118,7 +118,7 @@ def main(cfg) -> int:
     from wbtm.models.base import CorpusMismatchError
     from wbtm.runtime.errors import Terminated
     from wbtm.runtime.spec import RuntimeSpec
-    from wbtm.runtime.watch import INF_THRESHOLD_HINT
+    from wbtm.runtime.watch import INF_THRESHOLD_HINT, threshold_for_json
 
     for key in ("checkpoint", "corpus"):
         if not cfg[key]:
@@ -150,8 +150,7 @@ def main(cfg) -> int:
                 device=cfg.device, remind_without_box=bool(cfg.remind_without_box))
         except CorpusMismatchError as exc:
             raise ConfigError(f"checkpoint={checkpoint} and corpus={corpus} do not belong "
-                              f"together: {exc}; pass the corpus folder of the run that trained "
-                              "the model (<run>/corpus/<scene>)") from None
+                              f"together: {exc}; a run's corpus is <run>/corpus/<scene>") from None
         cal = detector.calibration
         log.info("forget_score threshold %s (%s)", cal.threshold,
                  "given" if cfg.threshold is not None else
@@ -176,15 +175,10 @@ def main(cfg) -> int:
     write_summary(status={0: "ok", 130: "interrupted", 143: "terminated"}[status],
                   checkpoint=str(checkpoint.resolve()), corpus=str(corpus.resolve()),
                   source=OmegaConf.to_container(cfg.source),
-                  threshold=None if detector is None
-                  else _json_float(detector.calibration.threshold),
+                  threshold=threshold_for_json(None if detector is None
+                                               else detector.calibration.threshold),
                   **figures, outputs={"events": str(output_dir() / "events.jsonl")})
     return status
-
-
-def _json_float(x: float) -> float | str:
-    """A threshold for JSON: infinities as ``"inf"`` / ``"-inf"``."""
-    return x if math.isfinite(x) else ("inf" if x > 0 else "-inf")
 
 
 if __name__ == "__main__":

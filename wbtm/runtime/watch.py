@@ -27,7 +27,7 @@ from wbtm.runtime.safety import SafePanTilt
 from wbtm.runtime.sources import Frame
 
 __all__ = ["Detector", "Reminder", "WatchSpec", "WatchReport", "ActivityEnd", "watch",
-           "LaserPointer", "INF_THRESHOLD_HINT"]
+           "LaserPointer", "INF_THRESHOLD_HINT", "threshold_for_json"]
 
 
 @dataclass(frozen=True)
@@ -130,6 +130,14 @@ def _speed(prev: Frame | None, cur: Frame) -> float:
     return float(np.median(d)) / (cur.time - prev.time)
 
 
+def threshold_for_json(threshold: float | None) -> float | str | None:
+    """A forget_score threshold as the JSON lines show it: infinities as ``"inf"`` / ``"-inf"``
+    (JSON has no infinity), None as null."""
+    if threshold is None or math.isfinite(threshold):
+        return threshold
+    return "inf" if threshold > 0 else "-inf"
+
+
 INF_THRESHOLD_HINT = ("no forget_score threshold claims a forgotten action on the training "
                       "videos; pass threshold=<value> to force one")
 """Said wherever the calibrated threshold is +inf (the watcher then never reminds)."""
@@ -144,14 +152,12 @@ def _no_reminder(detection, f: Frame) -> dict:
     event = {"event": "no_reminder", "reason": "unknown", "class_id": None, "score": None,
              "threshold": None, "frame_index": f.index, "time": f.time}
     if detection is not None:
-        d = detection.to_dict()  # non-finite scores and thresholds already null
+        d = detection.to_dict()  # non-finite scores already null
         event.update(reason="no_object_box" if d["forgotten"] else d["reason"],
-                     class_id=d["action_class"], score=d["score"], threshold=d["threshold"])
-        threshold = detection.threshold
-        if threshold is not None and math.isinf(threshold):
-            event["threshold"] = "inf" if threshold > 0 else "-inf"
-            if threshold > 0 and event["reason"] == "below_threshold":
-                event["hint"] = INF_THRESHOLD_HINT
+                     class_id=d["action_class"], score=d["score"],
+                     threshold=threshold_for_json(detection.threshold))
+        if event["threshold"] == "inf" and event["reason"] == "below_threshold":
+            event["hint"] = INF_THRESHOLD_HINT
     return event
 
 
