@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["Document", "Corpus", "MISSING_WORD", "corpus_from_words"]
+__all__ = ["Document", "Corpus", "MISSING_WORD", "corpus_from_words", "check_timestamps"]
 
 MISSING_WORD = -1
 """Object-word id of a clip whose object could not be found (no object near the hands)."""
@@ -88,6 +88,17 @@ class Corpus:
     @property
     def has_objects(self) -> bool:
         return self.n_object_words > 0 and any(d.object_words is not None for d in self.documents)
+
+
+def check_timestamps(t: object, n_clips: int, where: str) -> np.ndarray:
+    """``t`` as (C,) float64 if it is ``n_clips`` non-decreasing values strictly inside (0, 1),
+    else ValueError naming ``where``."""
+    a = np.asarray(t, dtype=np.float64)
+    if a.shape != (n_clips,) or not np.all(np.isfinite(a)) or a.min() <= 0 or a.max() >= 1 \
+            or np.any(np.diff(a) < 0):
+        raise ValueError(f"{where}: expected {n_clips} non-decreasing values strictly inside "
+                         f"(0, 1), found shape {a.shape}")
+    return a
 
 
 def _ids(x: object, where: str, low: int) -> np.ndarray:
@@ -173,12 +184,8 @@ def corpus_from_words(human_words: Sequence[Sequence[int]],
     times = []
     for v, t in enumerate(per_video(timestamps, "timestamps")):
         c = human[v].size
-        t = (np.arange(c) + 0.5) / c if t is None else np.asarray(t, dtype=np.float64)
-        if t.shape != (c,) or not np.all(np.isfinite(t)) or t.min() <= 0 or t.max() >= 1 \
-                or np.any(np.diff(t) < 0):
-            raise ValueError(f"timestamps[{v}]: expected {c} non-decreasing values strictly "
-                             f"inside (0, 1), found shape {t.shape}")
-        times.append(t)
+        times.append(check_timestamps((np.arange(c) + 0.5) / c if t is None else t, c,
+                                      f"timestamps[{v}]"))
     has_objects = [w for w in objects if w is not None]
     n_human = _vocab(n_human_words, human, "n_human_words")
     n_object = _vocab(n_object_words, has_objects, "n_object_words") if has_objects else 0

@@ -40,7 +40,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from wbtm.features.corpus import MISSING_WORD, Corpus, Document
+from wbtm.features.corpus import MISSING_WORD, Corpus, Document, check_timestamps
 from wbtm.inference import gibbs
 from wbtm.inference import moments as _mom
 from wbtm.inference import time_model as _tm
@@ -91,11 +91,7 @@ def _validate_corpus(corpus: Corpus, use_objects: bool) -> None:
             raise ValueError(f"document {d.name!r}: human_words must be {c} ids in "
                              f"[0, {corpus.n_human_words}), found range [{hw.min()}, "
                              f"{hw.max()}] shape {hw.shape}")
-        t = np.asarray(d.timestamps, dtype=np.float64)
-        if t.shape != (c,) or not np.all(np.isfinite(t)) or t.min() <= 0 or t.max() >= 1 \
-                or np.any(np.diff(t) < 0):
-            raise ValueError(f"document {d.name!r}: timestamps must be {c} non-decreasing "
-                             f"values strictly inside (0, 1)")
+        check_timestamps(d.timestamps, c, f"document {d.name!r}: timestamps")
         if use_objects and d.object_words is not None:
             ow = np.asarray(d.object_words)
             ok = ow != MISSING_WORD
