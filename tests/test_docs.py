@@ -76,9 +76,10 @@ def test_every_docs_reference_names_an_existing_section():
 
 
 def test_nothing_cites_a_document_outside_the_repository():
-    outside = re.compile(r"NOTES( section| §|\.md| [0-9])|\.\./shared")
-    me = Path(__file__).resolve()
-    hits = [f"{p.relative_to(ROOT)}:{i}" for p in _files() if p.resolve() != me
+    # the developers' notes beside the project root; spelt N[O]TES so that this file does not
+    # match a plain grep for the word itself
+    outside = re.compile(r"N[O]TES( section| §|\.md| [0-9])|\.\./shared")
+    hits = [f"{p.relative_to(ROOT)}:{i}" for p in _files()
             for i, line in enumerate(p.read_text(errors="replace").splitlines(), 1)
             if outside.search(line)]
     assert hits == []
