@@ -27,6 +27,8 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
+from wbtm._lazy import lazy_attributes
+
 __version__ = "0.1.0"
 __all__ = ["__version__", "TopicModel", "HMM", "TrainSpec", "load_estimator", "Corpus",
            "Document", "corpus_from_words", "load_video", "open_dataset", "ModelDetector"]
@@ -50,12 +52,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from wbtm.runtime.detector import ModelDetector
 
 
-def __getattr__(name: str):
-    if name in _WHERE:
-        import importlib
-
-        return getattr(importlib.import_module(_WHERE[name]), name)
-    raise AttributeError(f"module 'wbtm' has no attribute {name!r}")
+__getattr__ = lazy_attributes(__name__, _WHERE)
 
 
 def __dir__() -> list[str]:

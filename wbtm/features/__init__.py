@@ -11,6 +11,8 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
+from wbtm._lazy import lazy_attributes
+
 __all__ = ["Corpus", "Document", "MISSING_WORD", "corpus_from_words", "FeaturesSpec",
            "SkeletonSpec", "ObjectSpec", "run_features", "build_corpus", "extract_video",
            "VideoFeatures", "Dictionary", "fit_dictionary", "save_corpus", "load_corpus",
@@ -38,9 +40,4 @@ if TYPE_CHECKING:  # pragma: no cover
     from wbtm.features.store import load_corpus, save_corpus
 
 
-def __getattr__(name: str):
-    if name in _WHERE:
-        import importlib
-
-        return getattr(importlib.import_module(_WHERE[name]), name)
-    raise AttributeError(f"module 'wbtm.features' has no attribute {name!r}")
+__getattr__ = lazy_attributes(__name__, _WHERE)
