@@ -10,6 +10,8 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
+from wbtm._lazy import lazy_attributes
+
 __all__ = ["simulate", "generate_video", "plan_dataset", "SimSpec", "SceneSplit", "preset",
            "load_scene", "SceneDef", "sample_activity", "Activity"]
 
@@ -28,9 +30,4 @@ if TYPE_CHECKING:  # pragma: no cover
     from wbtm.sim.spec import SceneSplit, SimSpec, preset
 
 
-def __getattr__(name: str):
-    if name in _WHERE:
-        import importlib
-
-        return getattr(importlib.import_module(_WHERE[name]), name)
-    raise AttributeError(f"module 'wbtm.sim' has no attribute {name!r}")
+__getattr__ = lazy_attributes(__name__, _WHERE)
