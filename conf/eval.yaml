@@ -1,8 +1,9 @@
 # wbtm-eval: the paper's protocol on data.root=DIR (or, with no root, on the simulated `sim`
-# preset: `bench` by default, the benchmark the README reports; experiment=demo uses the
+# preset: `bench` by default, the benchmark of docs/results.md; experiment=demo uses the
 # quicker `small`). Every method's model config comes from conf/model; n_action_topics=K sets all.
 defaults:
   - eval_schema
+  - eval_app       # job name, --help, logging (wbtm/cli/_app.py)
   - data: default
   - sim: bench
   - features: default
@@ -18,6 +19,3 @@ defaults:
 cache_dir: ""
 n_action_topics: null
 n_object_topics: null
-hydra:
-  job:
-    name: eval

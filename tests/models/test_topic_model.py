@@ -152,6 +152,42 @@ def test_load_refuses_other_checkpoints(tmp_path):
         TopicModel.load(tmp_path / "last.pt")
 
 
+def test_load_estimator_says_what_to_pass_instead(tmp_path):
+    """A training checkpoint, a folder, a corrupt file and a pickle of foreign objects each get
+    a message that says what the file is and what to pass; torch's advice to load with
+    ``weights_only=False`` (which would run the file's code) is never passed on."""
+    import datetime
+
+    from wbtm.models.registry import load_estimator
+
+    spec, corpus, _ = small()
+    TopicModel(spec, QUICK).fit(corpus, checkpoint_dir=tmp_path / "checkpoints")
+    with pytest.raises(CheckpointError, match=r"last\.pt: this is a training checkpoint.*"
+                                              r"pass <run>/<scene>/model\.pt"):
+        load_estimator(tmp_path / "checkpoints" / "last.pt")
+    TopicModel(spec, QUICK).fit(corpus).save(tmp_path / "run" / "model.pt")
+    with pytest.raises(CheckpointError, match=r"a folder.*pass the model\.pt inside it"):
+        load_estimator(tmp_path / "run")
+    (tmp_path / "junk.pt").write_bytes(b"not a checkpoint")
+    torch.save({"when": datetime.datetime(2026, 1, 1)}, tmp_path / "pickled.pt")
+    for name, why in (("junk.pt", "corrupt, truncated or of another format"),
+                      ("pickled.pt", "it holds a pickled datetime.datetime")):
+        with pytest.raises(CheckpointError, match=why) as err:
+            load_estimator(tmp_path / name)
+        assert "weights_only" not in str(err.value) and err.value.__cause__ is None
+
+
+def test_a_corpus_of_another_run_is_a_corpus_mismatch():
+    from wbtm.models.base import CorpusMismatchError
+
+    spec, corpus, _ = small()
+    model = TopicModel(spec, QUICK).fit(corpus)
+    other = Corpus(corpus.documents, corpus.n_human_words + 5, corpus.n_object_words)
+    with pytest.raises(CorpusMismatchError, match=r"the corpus has \d+ human words, the model "
+                                                  r"was fitted on \d+: they come from different"):
+        model.infer(other)
+
+
 def test_validation_messages():
     spec, corpus, _ = small()
     bad = Document(name="bad", human_words=np.array([0, 1]), timestamps=np.array([0.5, 0.2]),
@@ -240,8 +276,8 @@ def test_planted_recovery_wbtm_beats_lda():
     three corpora: single runs can stop in a local mode that merges a look-alike pair).
 
     Temporal weight c = 1 (c / (N_d - 1)): on these corpora, drawn from the model itself with
-    60 independent clips per video, c = 1 recovers best (0.67 at the default c = 3, which the
-    simulated RGB-D benchmark's training split prefers, see the README)."""
+    60 independent clips per video, c = 1 recovers best (0.67 at c = 3, which the simulated
+    bench preset's training split prefers; docs/design.md, *Temporal weight*)."""
     spec = preset("wbtm", n_action_topics=4, n_object_topics=3, temporal_weight=1.0)
     train = TrainSpec(n_sweeps=60, burn_in=30, init_lda_sweeps=3, infer_sweeps=20,
                       infer_burn_in=10, seed=0)

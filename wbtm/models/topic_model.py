@@ -3,9 +3,10 @@
 :class:`TopicModel` implements :class:`wbtm.models.base.Estimator`: ``fit`` on a
 :class:`~wbtm.features.corpus.Corpus` (initialisation, burn-in, sweeps, moments; TensorBoard and
 progress through a :class:`~wbtm.models.monitor.TrainingMonitor`; atomic checkpoints and
-resume), ``infer`` on new videos with the learned globals fixed, ``score`` (mean log-likelihood
-per word), ``forgotten_candidates`` (Eq. 3 of the paper), ``save`` / ``load`` (the
-``wbtm.models.checkpoint`` format, no pickle), ``summary`` and ``top_words``.
+resume), ``infer`` on new videos with the learned globals fixed, ``predict`` (each clip's most
+probable action-topic), ``score`` (mean log-likelihood per word), ``forgotten_candidates``
+(Eq. 3 of the paper), ``save`` / ``load`` (the ``wbtm.models.checkpoint`` format, no pickle),
+``summary`` and ``top_words``.
 
 The sampling itself lives in :mod:`wbtm.inference.gibbs`; this module validates input, moves
 tensors, averages samples and does the I/O. It does not read videos, compute features or know
@@ -39,12 +40,12 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from wbtm.features.corpus import MISSING_WORD, Corpus, Document
+from wbtm.features.corpus import MISSING_WORD, Corpus, Document, check_timestamps
 from wbtm.inference import gibbs
 from wbtm.inference import moments as _mom
 from wbtm.inference import time_model as _tm
 from wbtm.inference.state import Batch, Hyper, SamplerState, TimeTables
-from wbtm.models.base import Assignment, Candidate
+from wbtm.models.base import Assignment, Candidate, CorpusMismatchError
 from wbtm.models.checkpoint import (
     CheckpointError,
     load_checkpoint,
@@ -83,11 +84,7 @@ def _validate_corpus(corpus: Corpus, use_objects: bool) -> None:
             raise ValueError(f"document {d.name!r}: human_words must be {c} ids in "
                              f"[0, {corpus.n_human_words}), found range [{hw.min()}, "
                              f"{hw.max()}] shape {hw.shape}")
-        t = np.asarray(d.timestamps, dtype=np.float64)
-        if t.shape != (c,) or not np.all(np.isfinite(t)) or t.min() <= 0 or t.max() >= 1 \
-                or np.any(np.diff(t) < 0):
-            raise ValueError(f"document {d.name!r}: timestamps must be {c} non-decreasing "
-                             f"values strictly inside (0, 1)")
+        check_timestamps(d.timestamps, c, f"document {d.name!r}: timestamps")
         if use_objects and d.object_words is not None:
             ow = np.asarray(d.object_words)
             ok = ow != MISSING_WORD
@@ -204,12 +201,12 @@ class TopicModel:
             raise RuntimeError("TopicModel: call fit() or load() first")
 
     def _check_vocab(self, corpus: Corpus) -> None:
-        if corpus.n_human_words != self.n_human_words_:
-            raise ValueError(f"corpus.n_human_words: model was fitted with "
-                             f"{self.n_human_words_}, found {corpus.n_human_words}")
-        if self.spec.use_objects and corpus.n_object_words != self.n_object_words_:
-            raise ValueError(f"corpus.n_object_words: model was fitted with "
-                             f"{self.n_object_words_}, found {corpus.n_object_words}")
+        for side, found, fitted in (("human", corpus.n_human_words, self.n_human_words_),
+                                    ("object", corpus.n_object_words, self.n_object_words_)):
+            if found != fitted and (side == "human" or self.spec.use_objects):
+                raise CorpusMismatchError(
+                    f"the corpus has {found} {side} words, the model was fitted on {fitted}: "
+                    "they come from different runs (use the corpus the model was trained on)")
 
     def _compat(self, corpus: Corpus) -> dict:
         t = self.train_spec.to_dict()
@@ -510,6 +507,11 @@ class TopicModel:
         return self._assignments(corpus, state, batch, p1, p2 if hyper.use_objects else None,
                                  pi1, pi2 if hyper.use_objects else None)
 
+    def predict(self, corpus: Corpus) -> list[np.ndarray]:
+        """The most probable action-topic of every clip, one (C,) int64 array per document
+        (the ``action_topics`` of :meth:`infer`)."""
+        return [a.action_topics for a in self.infer(corpus)]
+
     def score(self, corpus: Corpus) -> float:
         """Mean log-likelihood per word (human-words plus object-words) of ``corpus``, topics
         summed out, pi_d from inference with the globals fixed (averaged over post-burn-in
@@ -521,14 +523,14 @@ class TopicModel:
                              boundary_times: np.ndarray) -> list[Candidate]:
         """Eq. 3 of the paper for every missing action-topic k, object-topic p and boundary.
 
-        ``log_score = log pi1_d[k] + log pi2_d[p] + w log p(t_s | z1, theta)
-        + log mass(k, p)``: pi from ``assignment`` (uniform where absent); the time term
-        scores a clip of topic k inserted at t_s against every clip of the document in both
-        pair directions (weight w as for a video of N_d + 1 clips; clips at exactly t_s count
-        as before it; absent without time); the
-        word term is the fraction of training clips assigned to (k, p) (``forgotten_word_term
-        = "pair_mass"``, NOTES 2.6; the paper's marginal sum is identically 1) or 0
-        (``"none"``). Without objects ``object_topic`` is None. Best first.
+        ``log_score = log pi1_d[k] + log pi2_d[p] + w log p(t_s | z1, theta) + log mass(k, p)``: pi
+        from ``assignment`` (uniform where absent); the time term scores a clip of topic k inserted
+        at t_s against every clip of the document in both pair directions (weight w as for a video
+        of N_d + 1 clips; clips at exactly t_s count as before it; absent without time); the word
+        term is the fraction of training clips assigned to (k, p) (``forgotten_word_term =
+        "pair_mass"``, docs/design.md, *Eq. 3 and the forgotten-action ranking*; the paper's
+        marginal sum is identically 1) or 0 (``"none"``). Without objects ``object_topic`` is None.
+        Best first.
         """
         self._check_fitted()
         K = self.n_action_topics
