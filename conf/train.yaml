@@ -8,6 +8,7 @@ defaults:
   - features: default
   - model: wbtm
   - train: default
+  - detect: default  # the detection calibration stored beside model.pt (calibration.json)
   - _self_
 corpus: ""
 cache_dir: ""

@@ -10,11 +10,11 @@ defaults:
   - watch_app       # job name, --help, logging (wbtm/cli/_app.py)
   - runtime: default
   - source: replay
-  - eval: default              # detection settings shared with wbtm-eval (frame_rule, locate...)
+  - detect: default            # detection settings shared with wbtm-eval and wbtm-train
   - _self_
 checkpoint: ""                 # wbtm-train's model.pt (any model: wbtm, catm, lda, hmm)
 corpus: ""                     # the scene folder written by wbtm-features (corpus + dictionaries)
-data_root: ""                  # the dataset of the corpus: threshold, class names, training frames
-threshold: null                # fixed forget_score threshold (null: chosen on data_root's training split)
+data_root: ""                  # the dataset of the corpus: class names, training frames
+threshold: null                # fixed claim threshold (null: the calibration stored with the model)
 device: cpu
 remind_without_box: false      # also report a forgotten action whose object was not found

@@ -17,6 +17,7 @@ CONF = Path(__file__).resolve().parents[1] / "conf"
 
 def _group_specs():
     from wbtm.data.spec import DataSpec
+    from wbtm.detection.spec import DetectSpec
     from wbtm.eval.spec import EvalSpec
     from wbtm.features.spec import FeaturesSpec
     from wbtm.models.registry import model_spec, train_spec
@@ -30,12 +31,13 @@ def _group_specs():
         "model": model_spec,
         "train": train_spec,
         "eval": lambda n: to_spec(n, EvalSpec, "eval"),
+        "detect": lambda n: to_spec(n, DetectSpec, "detect"),
         "runtime": lambda n: to_spec(n, RuntimeSpec, "runtime"),
     }
 
 
 OPTIONS = sorted((g, p.stem) for g in ("data", "sim", "features", "model", "train", "eval",
-                                       "runtime") for p in (CONF / g).glob("*.yaml"))
+                                       "detect", "runtime") for p in (CONF / g).glob("*.yaml"))
 
 
 @pytest.mark.parametrize("group, option", OPTIONS)

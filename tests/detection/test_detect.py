@@ -14,6 +14,7 @@ from wbtm.detection.calibration import choose_threshold
 from wbtm.detection.detect import apply_threshold, detect, query_object_box
 from wbtm.detection.score import forget_score, mean_distance, windows
 from wbtm.detection.segments import Boundary, clip_segments, segmentation_points, smooth_runs
+from wbtm.detection.spec import DetectSpec
 from wbtm.features.corpus import Corpus, Document
 from wbtm.models.base import Assignment, Candidate
 
@@ -130,6 +131,14 @@ def make_bank():
     return SegmentBank(segs, feats, labels)
 
 
+def paper_detect(doc, assignment, estimator, bank, threshold=-math.inf, topic_classes=None,
+                 exclude_video=None, **settings):
+    """Algorithm 1 as the paper has it: the estimator's Eq. 3 and forget_score."""
+    spec = DetectSpec(ranking="paper", claim_score="forget_score", **settings)
+    return detect(doc, assignment, bank, spec, estimator=estimator, threshold=threshold,
+                  topic_classes=topic_classes, exclude_video=exclude_video)
+
+
 CANDIDATES = [
     Candidate(3, 0, 0, -1.0),
     Candidate(3, 1, 1, -2.0),
@@ -146,7 +155,7 @@ def test_detect_hand_worked():
     # t2 at b1: ave(|9-2|, |9-1|) - max(|1-1|, |2-2|) = 7.5  <- best.
     # "query" at b1 would give ave(18, 19) = 18.5 but is excluded (the query's own video).
     est = ScriptedEstimator(4, CANDIDATES)
-    det = detect(make_doc(), make_assignment(), est, make_bank(),
+    det = paper_detect(make_doc(), make_assignment(), est, make_bank(),
                  topic_classes=np.array([5, 6, 7, 8]), exclude_video="query", frame_rule="start")
     np.testing.assert_allclose(est.seen_times, [1 / 3, 10 / 12])
     assert det.forgotten and det.reason == "detected"
@@ -155,10 +164,10 @@ def test_detect_hand_worked():
     assert det.score == pytest.approx(7.5) and det.boundary_time == pytest.approx(10 / 12)
     assert det.reference_box == (2, 2, 3, 3)
     # Without excluding the query's own video, its segment wins with 18.5.
-    det2 = detect(make_doc(), make_assignment(), est, make_bank(), frame_rule="start")
+    det2 = paper_detect(make_doc(), make_assignment(), est, make_bank(), frame_rule="start")
     assert det2.video == "query" and det2.score == pytest.approx(18.5)
     # A threshold above 7.5 turns the claim into "none" but keeps the candidate.
-    det3 = detect(make_doc(), make_assignment(), est, make_bank(), threshold=8.0,
+    det3 = paper_detect(make_doc(), make_assignment(), est, make_bank(), threshold=8.0,
                   exclude_video="query", frame_rule="start")
     assert not det3.forgotten and det3.reason == "below_threshold" and det3.video == "t2"
     assert apply_threshold(det3, 7.0).forgotten
@@ -172,14 +181,15 @@ def test_detect_skips_topics_without_training_segments():
     # tuples rank first; were they kept they would fill the top three and nothing could be
     # retrieved. Skipped, the top three are the hand-worked ones above: t2 at b1 with 7.5.
     unretrievable = [Candidate(4, 0, 0, -0.1), Candidate(4, 1, 1, -0.2), Candidate(4, 0, 1, -0.3)]
-    det = detect(make_doc(), make_assignment(), ScriptedEstimator(5, unretrievable + CANDIDATES),
-                 make_bank(), exclude_video="query", frame_rule="start")
+    est = ScriptedEstimator(5, unretrievable + CANDIDATES)
+    det = paper_detect(make_doc(), make_assignment(), est, make_bank(), exclude_video="query",
+                       frame_rule="start")
     assert det.forgotten and (det.action_topic, det.video) == (3, "t2")
     assert det.score == pytest.approx(7.5)
     # Topic 3's only segments all in the excluded video: nothing is retrievable at all.
     only_own = SegmentBank([BankSegment("query", 3, 1, 0, 5, None)],
                            {"query": five([1, 1, 20, 2, 2])})
-    det2 = detect(make_doc(), make_assignment(), ScriptedEstimator(4, CANDIDATES), only_own,
+    det2 = paper_detect(make_doc(), make_assignment(), ScriptedEstimator(4, CANDIDATES), only_own,
                   exclude_video="query", frame_rule="start")
     assert det2.reason == "no_candidates" and det2.score is None
 
@@ -202,8 +212,8 @@ def test_detect_min_run_clips_unhides_a_flickering_topic():
     # runs 0x4, 2x2, one point, topic 3 missing -> the bank's (3, 0) segment t1 is retrieved.
     a = make_assignment(topics=np.array([0, 0, 0, 3, 2, 2]))
     est = ScriptedEstimator(4, [Candidate(3, 0, 0, -1.0)])
-    assert detect(make_doc(), a, est, make_bank()).reason == "no_candidates"
-    det = detect(make_doc(), a, est, make_bank(), min_run_clips=2)
+    assert paper_detect(make_doc(), a, est, make_bank()).reason == "no_candidates"
+    det = paper_detect(make_doc(), a, est, make_bank(), min_run_clips=2)
     assert det.forgotten and det.video == "t1"
     np.testing.assert_array_equal(est.seen_topics, [0, 0, 0, 0, 2, 2])
 
@@ -213,12 +223,12 @@ def test_detect_all_topics_present_claims_none():
         def forgotten_candidates(self, *a):
             raise AssertionError("must not be asked when every topic is present")
 
-    det = detect(make_doc(), make_assignment(), Refuses(3, []), make_bank())
+    det = paper_detect(make_doc(), make_assignment(), Refuses(3, []), make_bank())
     assert not det.forgotten and det.reason == "all_topics_present" and det.score is None
 
 
 def test_detect_no_candidates():
-    det = detect(make_doc(), make_assignment(), ScriptedEstimator(4, []), make_bank())
+    det = paper_detect(make_doc(), make_assignment(), ScriptedEstimator(4, []), make_bank())
     assert not det.forgotten and det.reason == "no_candidates"
 
 

@@ -96,10 +96,11 @@ def test_object_association_and_run_smoothing():
 
 def test_label_assignment_takes_the_class_of_each_clip_centre():
     labels = np.array([0, 1, 1, 1, 2, 2, 2, 0], np.int16)
-    ranges = np.stack([np.arange(6), np.arange(6) + 3], 1)  # 3-frame clips, centres 1..6
+    ranges = np.stack([np.arange(6), np.arange(6) + 3], 1)  # 3-frame clips [i, i + 3)
     doc = Document("g", np.zeros(6, np.int64), (np.arange(6) + 1.5) / 8, frame_ranges=ranges,
                    labels=labels)
     a = label_assignment(doc, 3)
+    # clip i takes frame (2 i + 3) // 2 = i + 1: labels 1, 1, 1, 2, 2, 2
     np.testing.assert_array_equal(a.action_topics, [1, 1, 1, 2, 2, 2])
     np.testing.assert_array_equal(a.action_probs.argmax(1), a.action_topics)
     with pytest.raises(ValueError, match="n_topics"):

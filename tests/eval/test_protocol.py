@@ -317,3 +317,53 @@ def test_depth_frames_that_do_not_fit_the_calibration_name_the_recording(tmp_pat
     scene = scene_data(open_dataset(tmp_path), "office", Corpus(docs, 1))
     with pytest.raises(ValueError, match=r"data_02: appeared_regions: .*camera expects"):
         scene.appeared("data_02", LocateSpec())
+
+
+def test_default_detection_learns_from_normal_videos_and_calibrates_without_labels():
+    # Presence: topics 0 and 2 (classes 1, 3) in all 5 training videos, topic 1 (class 2) in 3.
+    # Pseudo-forgotten queries: topic 1 cut from each full training video (3); untouched: the
+    # 5 training videos, of which the 2 "forgot" ones miss topic 1 and score like the pseudo
+    # queries. Claiming at that score: 3/3 pseudo queries right, 3/5 untouched right (the full
+    # ones claim nothing) -> 0.5 + 0.3 = 0.8 against 0.5 for claiming nothing: claim.
+    r = evaluate_run(PlantedTopics(), make_scene(), SPEC, DetectSpec(), "wbtm", 0)
+    assert (r.calibration.rule, r.calibration.n_positive, r.calibration.n_negative) == \
+        ("pseudo", 3, 5)
+    assert r.calibration.recall == 1.0 and r.calibration.false_alarms == pytest.approx(0.4)
+    assert r.metrics["fa_acc"] == 1.0 and r.metrics["fo_acc"] == 1.0
+    d = {x["query"]: x for x in r.detections}
+    assert d["test_forgot0"]["forgotten"] and d["test_forgot0"]["action_class"] == 2
+    assert d["test_forgot0"]["top_classes"][0] == 2 and d["test_forgot0"]["missing_classes"] == [2]
+    assert d["test_forgot0"]["score"] == pytest.approx(math.log(d["test_forgot0"]["expectation"]))
+    assert d["test_full"]["reason"] == "all_topics_present"
+    # the two labelled forgotten training videos check the pseudo calibration: both right
+    assert r.labelled_check == 1.0
+
+
+def test_oracle_segments_need_no_model():
+    # eval.oracle=labels: topics are the classes (0..3; class 0 never occurs), mapping the
+    # identity, detection as above
+    r = evaluate_run(None, make_scene(), SPEC, DetectSpec(), "oracle", 0)
+    np.testing.assert_array_equal(r.topic_classes, [0, 1, 2, 3])
+    assert r.metrics == pytest.approx(
+        {"seg_acc": 1.0, "seg_ap": 1.0, "frame_acc": 1.0, "fa_acc": 1.0, "fo_acc": None})
+    assert {x["action_class"] for x in r.detections if x["forgotten"]} == {2}
+
+
+def test_run_protocol_writes_the_attribution_beside_its_controls(tmp_path):
+    spec = EvalSpec(methods=("wbtm",), seeds=(0,), n_pictures=0, write_predictions=False)
+    run_protocol([make_scene()], lambda *a: PlantedTopics(), spec, DetectSpec(), tmp_path)
+    att = json.loads((tmp_path / "attribution.json").read_text())["office"]
+    assert set(att) == {"wbtm", "none", "position"}
+    assert att["wbtm"] == pytest.approx({
+        "class_has_topic": 1.0, "topic_missing": 1.0, "ranked_first": 1.0, "ranked_top3": 1.0,
+        "retrieved_right": 1.0, "recall": 1.0, "object_found": 1.0, "full_no_claim": 1.0,
+        "fa_acc": 1.0, "auc": 1.0})
+    # always "none": only the full video right; position-only: class 2 is the one absent class
+    assert att["none"]["fa_acc"] == pytest.approx(1 / 3) and att["none"]["recall"] == 0.0
+    assert att["position"]["recall"] == 1.0 and att["position"]["full_no_claim"] == 1.0
+    table = (tmp_path / "attribution.md").read_text()
+    assert "| ranked_first | 100.0 | - | 100.0 |" in table
+    assert "| class_has_topic | 100.0 | - | - |" in table
+    oracle = EvalSpec(methods=("wbtm",), seeds=(0, 1), oracle="labels", n_pictures=0)
+    out = run_protocol([make_scene()], lambda *a: None, oracle, DetectSpec(), tmp_path / "o")
+    assert list(out) == ["oracle"] and out["oracle"]["office"]["seeds"] == 1

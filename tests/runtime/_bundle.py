@@ -10,6 +10,7 @@ import numpy as np
 from wbtm.data import Video, write_class_names, write_dataset_meta, write_split, write_video
 from wbtm.data.camera import KinectCamera
 from wbtm.detection.calibration import VideoTruth
+from wbtm.detection.spec import DetectSpec
 from wbtm.eval.spec import EvalSpec
 from wbtm.features.corpus import Corpus, Document
 from wbtm.features.dictionary import fit_dictionary
@@ -24,6 +25,7 @@ from ..conftest import make_bodies
 FSPEC = FeaturesSpec(clip_length=8, n_human_words=6, kmeans_iters=5, human_pca_dims=8,
                      objects=ObjectSpec(enabled=False))
 SPEC = EvalSpec(methods=("hmm",), seeds=(0,), n_pictures=0, write_predictions=False)
+DETECT = DetectSpec()
 LENGTHS = (70, 90, 60, 80, 75)
 
 

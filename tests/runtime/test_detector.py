@@ -1,23 +1,26 @@
 """ModelDetector on a tiny in-memory, skeleton-only corpus (fast): the online query document is
-the offline one, detection is Algorithm 1 on it, the threshold and mapping are the protocol's."""
+the offline one, detection is Algorithm 1 on it, the calibration and mapping are the
+protocol's, a stored calibration is used when it was made with the same settings."""
 
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
 
 from wbtm.data import Video
-from wbtm.detection.bank import SegmentBank
+from wbtm.detection.calibration import Calibration
 from wbtm.detection.detect import detect
+from wbtm.detection.store import load_calibration, save_calibration
 from wbtm.eval.protocol import SceneData, evaluate_run
 from wbtm.features.corpus import Corpus
-from wbtm.runtime.detector import ModelDetector, calibrate, train_documents
+from wbtm.runtime.detector import ModelDetector, train_documents
 from wbtm.runtime.sources import Frame
 from wbtm.runtime.watch import Detector, Reminder
 
-from ._bundle import FSPEC, SPEC, tiny_bundle
+from ._bundle import DETECT, FSPEC, SPEC, tiny_bundle
 
 
 @pytest.fixture(scope="module")
@@ -33,7 +36,7 @@ def _frames(video: Video):
 def _detector(bundle, **kw) -> ModelDetector:
     _, corpus, dicts, hmm, truth = bundle
     kw.setdefault("truth", truth)
-    return ModelDetector(hmm, corpus, dicts, FSPEC, class_names=("a", "b", "c"), spec=SPEC,
+    return ModelDetector(hmm, corpus, dicts, FSPEC, class_names=("a", "b", "c"), spec=DETECT,
                          **kw)
 
 
@@ -71,21 +74,28 @@ def test_reset_starts_a_new_activity(bundle):
     np.testing.assert_array_equal(det.document().human_words, corpus.documents[2].human_words)
 
 
-def test_calibration_is_the_protocols(bundle):
+def test_calibration_is_the_protocols(bundle, tmp_path):
     videos, corpus, _, hmm, truth = bundle
     det = _detector(bundle)
     train = train_documents(corpus)
     test = Corpus(corpus.documents[4:], 6, 0, "office")
-    res = evaluate_run(hmm, SceneData("office", train, test, truth), SPEC, "hmm")
-    assert det.calibration.threshold == res.threshold
-    assert det.calibration.topic_classes == tuple(int(c) for c in res.topic_classes)
-    assert det.calibration.n_threshold_videos == 2
+    res = evaluate_run(hmm, SceneData("office", train, test, truth), SPEC, DETECT, "hmm")
+    assert det.calibration == res.calibration and det.calibration.rule == "pseudo"
+    np.testing.assert_array_equal(det.mapping, res.topic_classes)
     fixed = _detector(bundle, threshold=0.25).calibration
-    assert fixed.threshold == 0.25 and fixed.n_threshold_videos == 0
-    with pytest.warns(RuntimeWarning, match="threshold"):
-        a = hmm.infer(train)
-        none = calibrate(hmm, train, a, SegmentBank.from_corpus(train, a), {}, SPEC)
-    assert none.threshold == -math.inf
+    assert (fixed.threshold, fixed.rule) == (0.25, "given")
+    # a stored calibration is used as it is, but only with the settings it was made with
+    stored = Calibration(-1.5, 0.5, "pseudo", 3, 4, 0.7)
+    path = save_calibration(tmp_path / "calibration.json", stored, DETECT)
+    assert load_calibration(path, DETECT) == stored
+    assert _detector(bundle, calibration=load_calibration(path, DETECT)).calibration == stored
+    with pytest.warns(RuntimeWarning, match="min_run_clips"):
+        assert load_calibration(path, replace(DETECT, min_run_clips=3)) is None
+    assert load_calibration(tmp_path / "absent.json", DETECT) is None
+    infinite = save_calibration(tmp_path / "inf.json", replace(stored, threshold=math.inf),
+                                DETECT)
+    assert '"threshold": "inf"' in infinite.read_text()
+    assert load_calibration(infinite, DETECT).threshold == math.inf
 
 
 @pytest.mark.parametrize("index", [2, 4])
@@ -96,9 +106,9 @@ def test_detect_is_algorithm_1_on_the_query(bundle, index):
         det.feed(f)
     rem = det.detect()
     offline = corpus.documents[index]
-    mapping = np.asarray(det.calibration.topic_classes)
-    want = detect(offline, hmm.infer(Corpus((offline,), 6))[0], hmm, det.bank, -math.inf,
-                  mapping, frame_rule=SPEC.frame_rule)
+    d = det.detector
+    want = detect(offline, hmm.infer(Corpus((offline,), 6))[0], d.bank, d.spec, d.structure,
+                  hmm, -math.inf, det.mapping)
     got = det.last_detection
     assert (got.reason, got.action_topic, got.video, got.start, got.score) == \
         (want.reason, want.action_topic, want.video, want.start, want.score)

@@ -1,6 +1,11 @@
 """``wbtm-train``: fit one model (``model=wbtm|catm|lda|hmm``) per scene, with TensorBoard logs
 and atomic checkpoints in the run directory; re-running in the same directory resumes.
 
+Beside each ``model.pt`` it writes ``calibration.json``: the claim threshold of forgotten-action
+detection calibrated on the training split without labels (``detect.*``, as ``wbtm-eval``),
+which ``wbtm-watch`` uses. A corpus without clip frame ranges and frame features (a generated
+one) gets none.
+
 The corpus comes from, in order: ``corpus=DIR`` (a scene folder written by ``wbtm-features``),
 ``data.root=DIR`` (features extracted or taken from the cache), or else a corpus drawn from the
 model's own generative process (``generate.*``), which needs no data at all.
@@ -21,7 +26,8 @@ log = logging.getLogger(__name__)
 
 HELP = """\
 wbtm-train: fit one model per scene on the training split (TensorBoard logs, atomic
-checkpoints; re-running in the same run directory resumes) and save <run>/<scene>/model.pt.
+checkpoints; re-running in the same run directory resumes) and save <run>/<scene>/model.pt,
+with the detection calibration beside it (calibration.json, no labels needed).
 
 Options that matter:
   model=wbtm|catm|lda|hmm     the model (WBTM, its baselines)
@@ -53,6 +59,7 @@ class TrainApp:
     features: Any = None
     model: Any = None
     train: Any = None
+    detect: Any = None
     corpus: str = ""
     cache_dir: str = ""
     resume: bool = True
@@ -102,12 +109,35 @@ def _train_part(corpus: Any) -> Any:
     return Corpus(docs, corpus.n_human_words, corpus.n_object_words, corpus.scene, corpus.meta)
 
 
+def _calibrate(model: Any, corpus: Any, spec: Any, path: Path) -> dict[str, Any]:
+    """Calibrate detection on the training corpus and write ``calibration.json``; the summary's
+    fields (nothing for a corpus detection cannot run on)."""
+    from wbtm.detection.calibration import threshold_for_json
+    from wbtm.detection.detector import Detector
+    from wbtm.detection.store import save_calibration
+
+    if not all(d.frame_ranges is not None and d.frame_features is not None
+               for d in corpus.documents):
+        log.info("%s: the corpus has no frame features; no detection calibration", path.parent)
+        return {}
+    cal = Detector.for_estimator(model, corpus, spec).calibration
+    save_calibration(path, cal, spec)
+    log.info("%s: claim threshold %s, time weight %s (%d pseudo-forgotten, %d untouched "
+             "training videos)", path, cal.threshold, cal.time_weight, cal.n_positive,
+             cal.n_negative)
+    return {"calibration": str(path), "threshold": threshold_for_json(cal.threshold)}
+
+
 @hydra_app("train", TrainApp, HELP)
 def main(cfg) -> int:
+    from wbtm.config import to_spec
+    from wbtm.detection.spec import DetectSpec
+    from wbtm.detection.store import CALIBRATION_FILE
     from wbtm.models.monitor import TrainingMonitor
     from wbtm.models.registry import build_estimator, model_spec, train_spec
 
     spec, train = model_spec(cfg.model), train_spec(cfg.train)
+    detect = to_spec(cfg.detect, DetectSpec, "detect")
     run = output_dir()
     models = {}
     for scene, corpus in load_corpora(cfg, spec).items():
@@ -129,7 +159,8 @@ def main(cfg) -> int:
                  len(corpus), score, path)
         print(model.summary())
         models[scene] = {"model": str(path), "videos": len(corpus),
-                         "loglik_per_word": round(score, 6)}
+                         "loglik_per_word": round(score, 6),
+                         **_calibrate(model, corpus, detect, path.with_name(CALIBRATION_FILE))}
     write_summary(status="ok", model=spec.name, data_root=_data_root(cfg),
                   corpus=cfg.corpus or None, scenes=models)
     return 0

@@ -1,7 +1,8 @@
 """``wbtm-watch``: the deployed Watch-Bot. Watch a frame source (``source=replay
 source.path=VIDEO`` or a live device), detect forgotten actions with a trained bundle
-(``checkpoint=`` a ``wbtm-train`` model, ``corpus=`` the scene folder ``wbtm-features`` wrote,
-optionally ``data_root=`` the dataset it came from, for the threshold and class names), print
+(``checkpoint=`` a ``wbtm-train`` model with the calibration it stored beside it, ``corpus=``
+the scene folder ``wbtm-features`` wrote, optionally ``data_root=`` the dataset it came from, for
+class names and the training frames), print
 each reminder as a JSON line and point the laser at the object (``runtime.serial_url=ptsim://``
 for the rig simulator, a serial port for hardware).
 
@@ -35,11 +36,12 @@ Options that matter:
   corpus=RUN/corpus/SCENE         the corpus folder of the same run (required)
   source.path=DATA/office/data_HH-MM-SS   the recording to replay (source=replay)
   source=kinect_bridge source._target_=my.Source   a live frame source (docs/hardware.md)
-  data_root=DATA                  the dataset: threshold, class names (default: the dataset a
-                                  replayed recording sits in)
+  data_root=DATA                  the dataset: class names, training frames (default: the
+                                  dataset a replayed recording sits in)
   runtime=sim                     the whole rig simulated (runtime.serial_url=ptsim://)
   runtime.serial_url=/dev/ttyACM0 runtime=maestro   real hardware (ASCII firmware or Maestro)
-  threshold=X                     a fixed forget_score threshold instead of the calibrated one
+  threshold=X                     a fixed claim threshold instead of the calibrated one
+  detect.*                        detection settings, as wbtm-eval's (conf/detect)
   device=cpu|cuda
 
 Example:
@@ -53,14 +55,14 @@ is off on every exit path."""
 
 @dataclass
 class WatchApp:
-    """``threshold``: a fixed forget_score threshold (null: chosen on the training split's
-    forgotten videos, which needs ``data_root``, by default the dataset a replayed recording
-    sits in); ``remind_without_box``: also report a forgotten action whose object was not
-    found (nothing is pointed at then)."""
+    """``threshold``: a fixed claim threshold (null: the calibration ``wbtm-train`` stored beside
+    the checkpoint, else calibrated on the training split without labels);
+    ``remind_without_box``: also report a forgotten action whose object was not found (nothing
+    is pointed at then)."""
 
     runtime: Any = None
     source: Any = None
-    eval: Any = None
+    detect: Any = None
     checkpoint: str = ""
     corpus: str = ""
     data_root: str = ""
@@ -85,7 +87,7 @@ class _Tee:
 
 def _data_root(cfg: Any, source: Any) -> Path | None:
     """``data_root``, else the dataset a replayed recording sits in (``<root>/<scene folder>/
-    <name>`` with a split file): its training split calibrates the threshold."""
+    <name>`` with a split file): class names and the training videos' frames."""
     if cfg.data_root:
         return Path(cfg.data_root).expanduser()
     path = getattr(source, "path", None)
@@ -114,18 +116,19 @@ def main(cfg) -> int:
     from omegaconf import OmegaConf
 
     from wbtm.config import ConfigError, check_device, to_spec
-    from wbtm.eval.spec import EvalSpec
+    from wbtm.detection.calibration import threshold_for_json
+    from wbtm.detection.spec import DetectSpec
     from wbtm.models.base import CorpusMismatchError
     from wbtm.runtime.errors import Terminated
     from wbtm.runtime.spec import RuntimeSpec
-    from wbtm.runtime.watch import INF_THRESHOLD_HINT, threshold_for_json
+    from wbtm.runtime.watch import INF_THRESHOLD_HINT
 
     for key in ("checkpoint", "corpus"):
         if not cfg[key]:
             raise ConfigError(f"{key}: expected a path (checkpoint=model.pt corpus=CORPUS_DIR), "
                               "found nothing")
     runtime = to_spec(cfg.runtime, RuntimeSpec, "runtime")
-    spec = to_spec(cfg.eval, EvalSpec, "eval")
+    spec = to_spec(cfg.detect, DetectSpec, "detect")
     check_device(cfg.device, "device")
     try:
         runtime.validate()
@@ -152,10 +155,12 @@ def main(cfg) -> int:
             raise ConfigError(f"checkpoint={checkpoint} and corpus={corpus} do not belong "
                               f"together: {exc}; a run's corpus is <run>/corpus/<scene>") from None
         cal = detector.calibration
-        log.info("forget_score threshold %s (%s)", cal.threshold,
-                 "given" if cfg.threshold is not None else
-                 f"chosen on {cal.n_threshold_videos} training videos" if cal.n_threshold_videos
-                 else "no training video with a forgotten action to choose it on")
+        log.info("claim threshold %s (%s)", cal.threshold, {
+            "given": "given",
+            "pseudo": f"calibrated on {cal.n_positive} pseudo-forgotten and {cal.n_negative} "
+                      "untouched training videos",
+            "labelled": "chosen on the training videos with a labelled forgotten action",
+            "none": "nothing to calibrate on: claims whenever there is a candidate"}[cal.rule])
         if cal.threshold == math.inf:
             log.warning("threshold inf: %s", INF_THRESHOLD_HINT)
         with open(output_dir() / "events.jsonl", "w") as events:

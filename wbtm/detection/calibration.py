@@ -38,7 +38,8 @@ from wbtm.features.corpus import Document
 from wbtm.features.frames import frame_clip_index
 from wbtm.models.base import Assignment, Estimator
 
-__all__ = ["FORGOTTEN_FRACTION", "VideoTruth", "Calibration", "forgotten_correct",
+__all__ = ["FORGOTTEN_FRACTION", "VideoTruth", "Calibration", "threshold_for_json",
+           "forgotten_correct",
            "retrieved_labels", "choose_threshold", "labelled_threshold", "cut_run",
            "pseudo_queries", "pseudo_calibration", "labelled_accuracy"]
 
@@ -79,14 +80,20 @@ class Calibration:
     false_alarms: float | None = None
 
     def to_dict(self) -> dict:
-        d = asdict(self)
-        if not math.isfinite(d["threshold"]):
-            d["threshold"] = "inf" if d["threshold"] > 0 else "-inf"
-        return d
+        """JSON-ready (an infinite threshold as ``"inf"`` / ``"-inf"``)."""
+        return {**asdict(self), "threshold": threshold_for_json(self.threshold)}
 
     @classmethod
     def from_dict(cls, d: dict) -> Calibration:
         return cls(**{**d, "threshold": float(d["threshold"])})
+
+
+def threshold_for_json(threshold: float | None) -> float | str | None:
+    """A threshold as JSON shows it: infinities as ``"inf"`` / ``"-inf"`` (JSON has no
+    infinity), None as null."""
+    if threshold is None or math.isfinite(threshold):
+        return threshold
+    return "inf" if threshold > 0 else "-inf"
 
 
 def forgotten_correct(
@@ -133,8 +140,9 @@ def choose_threshold(
     Thresholds tried: the lowest score (claim every query with a score), the midpoints between
     consecutive distinct scores, and +inf (claim none). Among equally good thresholds: the
     largest (plain accuracy: on forgotten videos only, the paper's choice, this is the most
-    conservative one that keeps every correct detection, rather than -inf), or the middle of
-    the best run of thresholds (weighted accuracy: the margin is largest on both sides).
+    conservative one that keeps every correct detection, rather than -inf); with the weighted
+    accuracy, the middle of the last run of best thresholds (fewer claims on a tie, and the
+    largest margin on both sides), +inf when that run reaches "claim none".
     """
     n = len(scores)
     if len(correct_if_claimed) != n or len(is_forgotten) != n:
@@ -164,11 +172,12 @@ def choose_threshold(
     best = np.flatnonzero(accs >= accs.max() - 1e-12)
     if forgotten_weight is None:
         return float(cands[best[-1]])
-    run = best[best - best[0] == np.arange(best.size)]  # the first run of best thresholds
+    gaps = np.flatnonzero(np.diff(best) > 1)
+    run = best[gaps[-1] + 1:] if gaps.size else best  # the last run: fewer claims on a tie
     lo, hi = cands[run[0]], cands[run[-1]]
-    if not math.isfinite(hi):
-        return float(hi) if run.size == 1 else float(cands[run[-2]])
-    return float((lo + hi) / 2) if run.size > 1 else float(lo)
+    if not math.isfinite(hi):  # claiming nothing is as good: claim nothing
+        return math.inf
+    return float((lo + hi) / 2)
 
 
 def labelled_threshold(docs: Sequence[Document], assignments: Sequence[Assignment],

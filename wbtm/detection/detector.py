@@ -99,6 +99,26 @@ class Detector:
             check = labelled_accuracy(negatives, bank, truth, calibration.threshold)
         return cls(spec, bank, structure, calibration, estimator, check)
 
+    @classmethod
+    def for_estimator(cls, estimator: Estimator, train: Corpus, spec: DetectSpec,
+                      assignments: Sequence[Assignment] | None = None,
+                      truth_of: Callable[[str], VideoTruth] | None = None,
+                      mapping: np.ndarray | None = None,
+                      calibration: Calibration | None = None) -> Detector:
+        """:meth:`from_training` for a fitted estimator: its topics of the training corpus
+        (``assignments``, inferred when not given), its re-inference of cut videos, its
+        numbers of topics (object-topics only where the corpus has object words)."""
+        if assignments is None:
+            assignments = estimator.infer(train)
+        n_obj = int(getattr(estimator, "n_object_topics", 0) or 0) if train.has_objects else 0
+
+        def infer(docs: Sequence[Document]) -> Sequence[Assignment]:
+            return estimator.infer(replace(train, documents=tuple(docs)))
+
+        return cls.from_training(train, assignments, spec, infer,
+                                 int(estimator.n_action_topics), estimator, n_obj, truth_of,
+                                 mapping, calibration)
+
     def detect(self, document: Document, assignment: Assignment,
                topic_classes: np.ndarray | None = None,
                exclude_video: str | None = None) -> Detection:

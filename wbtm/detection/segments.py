@@ -141,13 +141,15 @@ def segmentation_points(
 
 def label_assignment(document: Document, n_topics: int) -> Assignment:
     """Oracle segments: the assignment whose topic of each clip is the ground-truth class of
-    the clip's centre frame (class 0, no action, is a topic too), one-hot probabilities and no
-    object-topics; ``n_topics`` must exceed every class id."""
+    frame ``(start + end) // 2``, the frame the clip gives its topic to under the centre rule
+    (:func:`wbtm.features.frames.frame_clip_index`) at step 1 (class 0, no action, is a topic
+    too), one-hot probabilities and no object-topics; ``n_topics`` must exceed every class
+    id."""
     if document.labels is None:
         raise ValueError(f"document {document.name!r}: oracle segments need per-frame labels")
     ranges = _require_ranges(document)
     labels = np.asarray(document.labels, dtype=np.int64)
-    centre = np.clip((ranges[:, 0] + ranges[:, 1] - 1) // 2, 0, labels.size - 1)
+    centre = np.clip((ranges[:, 0] + ranges[:, 1]) // 2, 0, labels.size - 1)
     topics = labels[centre]
     if topics.size and (topics.min() < 0 or topics.max() >= n_topics):
         raise ValueError(f"document {document.name!r}: class ids up to {int(topics.max())} but "

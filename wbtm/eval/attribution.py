@@ -65,17 +65,24 @@ def stage_shares(records: Sequence[dict[str, Any]]) -> dict[str, float | None]:
     forgot = [r for r in records if r.get("truth_forgotten_class")]
     full = [r for r in records if not r.get("truth_forgotten_class")]
 
-    def hit(r, key, n=None):
-        classes = r.get(key) or []
-        return r["truth_forgotten_class"] in (classes if n is None else classes[:n])
+    def said(key):
+        return any(r.get(key) is not None for r in forgot)
+
+    def hit(key, n=None):  # None: the records do not say (a control that ranks nothing)
+        if not said(key):
+            return None
+        return _share([r["truth_forgotten_class"] in (r.get(key) or [])[:n] for r in forgot])
+
+    def flag(key):
+        return _share([bool(r.get(key)) for r in forgot]) if said(key) else None
 
     with_box = [r for r in forgot if r.get("fo_correct") is not None]
     return {
-        "class_has_topic": _share([bool(r.get("truth_class_topics")) for r in forgot]),
-        "topic_missing": _share([hit(r, "missing_classes") for r in forgot]),
-        "ranked_first": _share([hit(r, "top_classes", 1) for r in forgot]),
-        "ranked_top3": _share([hit(r, "top_classes", 3) for r in forgot]),
-        "retrieved_right": _share([bool(r.get("retrieved_correct")) for r in forgot]),
+        "class_has_topic": flag("truth_class_topics"),
+        "topic_missing": hit("missing_classes"),
+        "ranked_first": hit("top_classes", 1),
+        "ranked_top3": hit("top_classes", 3),
+        "retrieved_right": flag("retrieved_correct"),
         "recall": _share([bool(r.get("fa_correct")) for r in forgot]),
         "object_found": _share([bool(r["fo_correct"]) for r in with_box]),
         "full_no_claim": _share([bool(r.get("fa_correct")) for r in full]),

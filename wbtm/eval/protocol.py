@@ -357,10 +357,6 @@ def evaluate_run(
         train_a, test_a = infer(train_docs), infer(test_docs)
     else:
         k = int(estimator.n_action_topics)
-
-        def infer(docs):
-            return estimator.infer(replace(scene.train, documents=tuple(docs)))
-
         train_a = _by_name(scene.train, estimator.infer(scene.train), "train")
         test_a = _by_name(scene.test, estimator.infer(scene.test), "test")
 
@@ -381,9 +377,12 @@ def evaluate_run(
     }
 
     with_objects = scene.test.has_objects and all(a.object_topics is not None for a in test_a)
-    n_obj = int(getattr(estimator, "n_object_topics", 0) or 0) if with_objects else 0
-    detector = Detector.from_training(scene.train, train_a, detect_spec, infer, k, estimator,
-                                      n_obj, scene.truth_of, mapping)
+    if estimator is None:
+        detector = Detector.from_training(scene.train, train_a, detect_spec, infer, k,
+                                          truth_of=scene.truth_of, mapping=mapping)
+    else:
+        detector = Detector.for_estimator(estimator, scene.train, detect_spec, train_a,
+                                          scene.truth_of, mapping)
     fa, fo, detections, pictures = [], [], [], {}
     names = scene.class_names
     for doc, a in zip(test_docs, test_a, strict=True):
@@ -410,7 +409,7 @@ def evaluate_run(
             missing_classes=[int(mapping[t]) for t in det.missing_topics],
             top_classes=[int(mapping[t]) for t in det.top_topics],
             retrieved_correct=(forgotten_correct(truth.forgotten_class, True, seg_labels)
-                               if truth.forgotten_class and det.video is not None else None),
+                               if truth.forgotten_class else None),
             fa_correct=fa_ok, fo_correct=fo_ok,
         )
         detections.append(record)
@@ -459,7 +458,7 @@ def _controls(scene: SceneData) -> dict[str, dict[str, float | None]]:
     for doc in scene.test.documents:
         truth = scene.truth_of(doc.name).forgotten_class
         c = position_control(doc.labels, prior)
-        base = {"truth_forgotten_class": truth, "truth_class_topics": 1 if truth else None}
+        base = {"truth_forgotten_class": truth}
         none.append({**base, "fa_correct": not truth, "score": None})
         right = bool(truth) and c == truth
         position.append({**base, "missing_classes": [] if c is None else [c],

@@ -24,11 +24,12 @@ What happens when (Algorithm 1 of the paper, online):
     threshold, and :func:`wbtm.detection.locate.locate_forgotten` on the last colour and depth
     frames.
 
-The threshold and the topic-to-class mapping are chosen as ``wbtm.eval.protocol`` chooses them
-(Algorithm 1 on the training split's forgotten videos, never retrieving from the query's own
-video; cluster-to-class mapping on the training labels), with the same settings
-(:class:`wbtm.eval.spec.EvalSpec`: ``frame_rule``, ``include_video_ends``, ``min_run_clips``,
-``threshold_videos``, ``locate``).
+Detection is :class:`wbtm.detection.detector.Detector`, built from the training split exactly
+as ``wbtm-eval`` builds it, with the same settings (:class:`wbtm.detection.spec.DetectSpec`,
+``conf/detect``); the calibration ``wbtm-train`` stored beside the checkpoint is used when it was
+made with those settings, else the training split is calibrated again (no labels needed). The
+topic-to-class mapping, for naming reminders, comes from the training labels where the corpus
+has them.
 
 Differences from offline extraction, by construction: the object tracker sees joints gap-filled
 causally (last observation held) instead of interpolated with future frames; frames arrive
@@ -48,7 +49,7 @@ from __future__ import annotations
 import math
 import warnings
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, replace
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -57,12 +58,12 @@ import numpy as np
 
 from wbtm.data.camera import KinectCamera
 from wbtm.data.skeleton import BONES
-from wbtm.detection.bank import SegmentBank
-from wbtm.detection.calibration import VideoTruth, labelled_threshold
-from wbtm.detection.detect import Detection, detect
+from wbtm.detection.calibration import Calibration, VideoTruth
+from wbtm.detection.detect import Detection
+from wbtm.detection.detector import Detector
 from wbtm.detection.locate import appeared_regions, background_depth, locate_forgotten
+from wbtm.detection.spec import DetectSpec
 from wbtm.eval.mapping import fit_mapping
-from wbtm.eval.spec import EvalSpec
 from wbtm.features.corpus import Corpus, Document
 from wbtm.features.dictionary import Dictionary
 from wbtm.features.frames import frame_predictions
@@ -73,31 +74,12 @@ from wbtm.models.base import Assignment, Estimator
 from wbtm.runtime.sources import Frame
 from wbtm.runtime.watch import Reminder
 
-__all__ = ["Calibration", "ModelDetector", "calibrate", "train_documents"]
+__all__ = ["ModelDetector", "topic_classes", "train_documents"]
 
 FrameReader = Callable[[str, int], "np.ndarray | None"]
 """``(training video name, 0-based frame) -> (H, W, 3) uint8 RGB`` or None."""
 
 _JPEG_QUALITY = 90
-
-
-@dataclass(frozen=True)
-class Calibration:
-    """What the detector derives from the training split.
-
-    Attributes
-    ----------
-    threshold : float
-        forget_score threshold (claim a forgotten action when the best score is >= it).
-    topic_classes : (K,) tuple of int or None
-        Action-topic -> class id (0: no class); None when the training corpus has no labels.
-    n_threshold_videos : int
-        Training videos the threshold was chosen on (0: it was given or defaulted to -inf).
-    """
-
-    threshold: float
-    topic_classes: tuple[int, ...] | None
-    n_threshold_videos: int = 0
 
 
 def train_documents(corpus: Corpus) -> Corpus:
@@ -108,43 +90,17 @@ def train_documents(corpus: Corpus) -> Corpus:
     return replace(corpus, documents=tuple(d for d in corpus.documents if d.name in names))
 
 
-def calibrate(estimator: Estimator, train: Corpus, assignments: Sequence[Assignment],
-              bank: SegmentBank, truth: Mapping[str, VideoTruth], spec: EvalSpec,
-              threshold: float | None = None) -> Calibration:
-    """Topic-to-class mapping and forget_score threshold from the training split, the way
-    :func:`wbtm.eval.protocol.evaluate_run` chooses them (steps 2 and 4 of its docstring).
-
-    ``truth``: forgotten-action ground truth of the training videos (a video missing is a full
-    video). ``threshold`` given: used as is (no search). With no training video to choose on, the
-    threshold is -inf (claim whenever there is a candidate) with a warning.
-    """
+def topic_classes(estimator: Estimator, train: Corpus, assignments: Sequence[Assignment],
+                  frame_rule: str) -> np.ndarray | None:
+    """The cluster-to-class mapping on the training labels (for naming reminders), or None when
+    the training corpus has no labels."""
+    if not all(d.labels is not None and d.frame_ranges is not None for d in train.documents):
+        return None
     by_name = {a.name: a for a in assignments}
-    k = int(estimator.n_action_topics)
-    mapping = None
-    if all(d.labels is not None and d.frame_ranges is not None for d in train.documents):
-        frames = [frame_predictions(by_name[d.name].action_topics, d.frame_ranges,
-                                    d.num_frames, None, spec.frame_rule)[0]
-                  for d in train.documents]
-        mapping = fit_mapping(frames, [d.labels for d in train.documents], k)
-    if threshold is not None:
-        return Calibration(float(threshold), _tuple(mapping), 0)
-    chosen = labelled_threshold(estimator, train.documents,
-                                [by_name[d.name] for d in train.documents], bank,
-                                lambda name: truth.get(name, VideoTruth()), mapping,
-                                spec.threshold_videos, spec.include_video_ends, spec.frame_rule,
-                                spec.min_run_clips)
-    if chosen is None:
-        warnings.warn("ModelDetector: no training video with a forgotten action to choose the "
-                      "forget_score threshold on (give data_root= or threshold=); using -inf",
-                      RuntimeWarning, stacklevel=2)
-        return Calibration(-math.inf, _tuple(mapping), 0)
-    n_used = sum(1 for d in train.documents if spec.threshold_videos != "forgotten"
-                 or truth.get(d.name, VideoTruth()).forgotten_class)
-    return Calibration(chosen, _tuple(mapping), n_used)
-
-
-def _tuple(mapping: np.ndarray | None) -> tuple[int, ...] | None:
-    return None if mapping is None else tuple(int(c) for c in mapping)
+    frames = [frame_predictions(by_name[d.name].action_topics, d.frame_ranges, d.num_frames,
+                                None, frame_rule)[0] for d in train.documents]
+    return fit_mapping(frames, [d.labels for d in train.documents],
+                       int(estimator.n_action_topics))
 
 
 def _reduce_factor(width: int, requested: int, work_width: int) -> int:
@@ -190,9 +146,9 @@ class ModelDetector:
     def __init__(self, estimator: Estimator, corpus: Corpus, dictionaries: Mapping[str, Dictionary],
                  features: FeaturesSpec, truth: Mapping[str, VideoTruth] | None = None,
                  class_names: Sequence[str] = (), frames: FrameReader | None = None,
-                 camera: KinectCamera | None = None, spec: EvalSpec | None = None,
+                 camera: KinectCamera | None = None, spec: DetectSpec | None = None,
                  threshold: float | None = None, remind_without_box: bool = False,
-                 device: str = "cpu") -> None:
+                 device: str = "cpu", calibration: Calibration | None = None) -> None:
         if "human" not in dictionaries:
             raise ValueError(f"ModelDetector: the dictionaries have no 'human' entry (found "
                              f"{sorted(dictionaries)})")
@@ -202,7 +158,7 @@ class ModelDetector:
         self.class_names = tuple(class_names)
         self.frames = frames
         self.camera = camera or KinectCamera()
-        self.spec = spec or EvalSpec()
+        self.spec = spec or DetectSpec()
         self.remind_without_box = bool(remind_without_box)
         self.device = device
         self.train = train_documents(corpus)
@@ -219,24 +175,36 @@ class ModelDetector:
                           "joint states: inferred joints are used as observed", RuntimeWarning,
                           stacklevel=2)
         assigns = estimator.infer(self.train)
-        self.bank = SegmentBank.from_corpus(self.train, assigns, self.spec.frame_rule,
-                                            self.spec.min_run_clips)
-        self.calibration = calibrate(estimator, self.train, assigns, self.bank, truth or {},
-                                     self.spec, threshold)
+        self.mapping = topic_classes(estimator, self.train, assigns, self.spec.frame_rule)
+        if threshold is not None:
+            calibration = Calibration(float(threshold), self.spec.time_weight, "given")
+        truth = dict(truth or {})
+        self.detector = Detector.for_estimator(
+            estimator, self.train, self.spec, assigns,
+            (lambda name: truth.get(name, VideoTruth())) if truth else None,
+            self.mapping, calibration)
         self.last_detection: Detection | None = None
         self.last_document: Document | None = None
         self.reset()
 
+    @property
+    def calibration(self) -> Calibration:
+        """The claim threshold and time weight in use, and what they were chosen on."""
+        return self.detector.calibration
+
     # ------------------------------------------------------------------ construction
     @classmethod
     def from_paths(cls, checkpoint: str | Path, corpus_dir: str | Path,
-                   data_root: str | Path | None = None, *, spec: EvalSpec | None = None,
+                   data_root: str | Path | None = None, *, spec: DetectSpec | None = None,
                    threshold: float | None = None, camera: KinectCamera | None = None,
                    device: str | None = None, **kwargs: Any) -> ModelDetector:
-        """Load a bundle: ``checkpoint`` (``wbtm-train``'s ``model.pt``), ``corpus_dir`` (a scene
-        folder of ``wbtm-features``) and optionally ``data_root``, the dataset the corpus was
-        built from (threshold on its training forgotten videos, class names, training frames,
-        and the camera when ``camera`` is not given)."""
+        """Load a bundle: ``checkpoint`` (``wbtm-train``'s ``model.pt``; the calibration it
+        stored beside it, ``calibration.json``, is used when it was made with the same
+        detection settings), ``corpus_dir`` (a scene folder of ``wbtm-features``) and
+        optionally ``data_root``, the dataset the corpus was built from (class names,
+        training frames, labelled forgotten videos, and the camera when ``camera`` is not
+        given)."""
+        from wbtm.detection.store import CALIBRATION_FILE, load_calibration
         from wbtm.features.store import load_corpus
         from wbtm.models.registry import load_estimator
 
@@ -246,6 +214,8 @@ class ModelDetector:
                              "(corpus.json 'spec'); rebuild it with wbtm-features")
         features = FeaturesSpec.from_dict(fspec)
         estimator = load_estimator(checkpoint, device=device)
+        spec = spec or DetectSpec()
+        calibration = load_calibration(Path(checkpoint).with_name(CALIBRATION_FILE), spec)
         truth: dict[str, VideoTruth] = {}
         names: tuple[str, ...] = ()
         frames = None
@@ -258,7 +228,7 @@ class ModelDetector:
             truth, names, frames = dict(sd.truth), sd.class_names, sd.frames
             camera = camera or dataset.camera
         return cls(estimator, corpus, dictionaries, features, truth, names, frames, camera,
-                   spec, threshold, device=device or "cpu", **kwargs)
+                   spec, threshold, device=device or "cpu", calibration=calibration, **kwargs)
 
     # ------------------------------------------------------------------ Detector protocol
     def reset(self) -> None:
@@ -390,11 +360,7 @@ class ModelDetector:
         corpus = Corpus((doc,), self.train.n_human_words, self.train.n_object_words,
                         self.train.scene)
         a = self.estimator.infer(corpus)[0]
-        cal, s = self.calibration, self.spec
-        mapping = None if cal.topic_classes is None else np.asarray(cal.topic_classes)
-        det = detect(doc, a, self.estimator, self.bank, cal.threshold, mapping,
-                     s.include_video_ends, frame_rule=s.frame_rule,
-                     min_run_clips=s.min_run_clips)
+        det = self.detector.detect(doc, a, self.mapping)
         self.last_document = doc
         if det.forgotten:
             det = self._locate(det)

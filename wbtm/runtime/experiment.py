@@ -120,7 +120,7 @@ def _train(scene: str, folder: Path, model: Any, train: Any, out: Path,
 
 def run_robot_experiment(out: str | Path, dataset_root: str | Path | None = None, *,
                          sim: Any = None, features: Any = None, model: Any = None,
-                         train: Any = None, eval_spec: Any = None,
+                         train: Any = None, detect_spec: Any = None,
                          checkpoints: Mapping[str, str | Path] | None = None,
                          corpora: Mapping[str, str | Path] | None = None,
                          spec: ExperimentSpec = ExperimentSpec(),
@@ -135,7 +135,7 @@ def run_robot_experiment(out: str | Path, dataset_root: str | Path | None = None
     features : ``FeaturesSpec`` (default: the package defaults)
     model, train : ``TopicModelSpec``/``HMMSpec`` and ``TrainSpec`` of the model to train
         (default: ``wbtm`` preset, ``TrainSpec()``), unless ``checkpoints`` gives one per scene
-    eval_spec : ``EvalSpec`` (detection settings; default: the package defaults)
+    detect_spec : ``DetectSpec`` (detection settings; default: the package defaults)
     checkpoints, corpora : per scene, a trained ``model.pt`` / a ``wbtm-features`` scene folder
     spec : :class:`ExperimentSpec`
 
@@ -143,7 +143,7 @@ def run_robot_experiment(out: str | Path, dataset_root: str | Path | None = None
     {scene: {...}}, "settings": {...}, "seconds": {...}}`` (see :func:`summarise`).
     """
     from wbtm.data import open_dataset
-    from wbtm.eval.spec import EvalSpec
+    from wbtm.detection.spec import DetectSpec
     from wbtm.features.pipeline import run_features
     from wbtm.features.spec import FeaturesSpec
     from wbtm.models.spec import TrainSpec
@@ -185,19 +185,22 @@ def run_robot_experiment(out: str | Path, dataset_root: str | Path | None = None
             checkpoints[s] = _train(s, Path(corpora[s]), model or model_preset("wbtm"),
                                     train or TrainSpec(), out / "models", log)
     seconds["train"] = time.perf_counter() - t2
-    eval_spec = eval_spec or EvalSpec()
+    detect_spec = detect_spec or DetectSpec()
 
     recordings = []  # (scene, name, video, detector outcome)
     thresholds: dict[str, float] = {}
     t3 = time.perf_counter()
     n_frames, feed_s, detect_s = 0, 0.0, []
     for s in scenes:
-        det = ModelDetector.from_paths(checkpoints[s], corpora[s], dataset_root, spec=eval_spec)
-        thresholds[s] = det.calibration.threshold
-        log(f"{s}: detector ready (threshold {det.calibration.threshold:.4g} from "
-            f"{det.calibration.n_threshold_videos} training videos)")
+        det = ModelDetector.from_paths(checkpoints[s], corpora[s], dataset_root,
+                                       spec=detect_spec)
+        cal = det.calibration
+        thresholds[s] = cal.threshold
+        log(f"{s}: detector ready (threshold {cal.threshold:.4g}, {cal.rule} calibration on "
+            f"{cal.n_positive} + {cal.n_negative} training queries)")
         # detect with no threshold, apply the calibrated one afterwards: both rates at once
-        det.calibration = dataclasses.replace(det.calibration, threshold=-math.inf)
+        det.detector = dataclasses.replace(
+            det.detector, calibration=dataclasses.replace(cal, threshold=-math.inf))
         sc = dataset.scenes[s]
         for name in sc.test:
             video = dataset.load(s, name)

@@ -22,12 +22,13 @@ from typing import IO, Protocol, runtime_checkable
 
 import numpy as np
 
+from wbtm.detection.calibration import threshold_for_json
 from wbtm.runtime.pointing import Camera, PointingResult, PointingSpec, point_at
 from wbtm.runtime.safety import SafePanTilt
 from wbtm.runtime.sources import Frame
 
 __all__ = ["Detector", "Reminder", "WatchSpec", "WatchReport", "ActivityEnd", "watch",
-           "LaserPointer", "INF_THRESHOLD_HINT", "threshold_for_json"]
+           "LaserPointer", "INF_THRESHOLD_HINT"]
 
 
 @dataclass(frozen=True)
@@ -130,16 +131,9 @@ def _speed(prev: Frame | None, cur: Frame) -> float:
     return float(np.median(d)) / (cur.time - prev.time)
 
 
-def threshold_for_json(threshold: float | None) -> float | str | None:
-    """A forget_score threshold as the JSON lines show it: infinities as ``"inf"`` / ``"-inf"``
-    (JSON has no infinity), None as null."""
-    if threshold is None or math.isfinite(threshold):
-        return threshold
-    return "inf" if threshold > 0 else "-inf"
-
-
-INF_THRESHOLD_HINT = ("no forget_score threshold claims a forgotten action on the training "
-                      "videos; pass threshold=<value> to force one")
+INF_THRESHOLD_HINT = ("the calibrated claim threshold is inf: no threshold claimed a forgotten "
+                      "action rightly on the training videos; pass threshold=<value> to force "
+                      "one")
 """Said wherever the calibrated threshold is +inf (the watcher then never reminds)."""
 
 
