@@ -1,7 +1,8 @@
 # Forgotten-action detection, Algorithm 1 (schema: wbtm.detection.spec.DetectSpec), shared by
 # wbtm-eval, wbtm-train (which stores the calibration with the model) and wbtm-watch.
 ranking: structure           # structure (learned from normal videos) | paper (Eq. 3)
-claim_score: presence        # presence (P(topic expected | present topics)) | forget_score (paper)
+presence: evidence           # evidence (log-odds the present topics add) | probability (log P)
+claim_score: presence        # presence (the presence term of the chosen topic) | forget_score (paper)
 top_tuples: 3                # best tuples forget_score chooses a training segment among
 time_weight: 1.0             # order / position terms against presence (calibrated from time_weights)
 time_weights: [0.0, 0.5, 1.0, 2.0]

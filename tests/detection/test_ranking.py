@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from wbtm.detection.ranking import (
+    expectation,
     learn_structure,
     presence_probability,
     present_topics,
@@ -23,7 +24,7 @@ from wbtm.features.corpus import Document
 from wbtm.models.base import Assignment
 
 
-def video(name, topics, objects=None):
+def video(name, topics, objects=None, n_topics=5):
     """A document of one clip per frame (1-frame clips) with the given topic sequence."""
     z = np.asarray(topics, dtype=np.int64)
     c = z.size
@@ -31,7 +32,7 @@ def video(name, topics, objects=None):
     doc = Document(name, np.zeros(c, np.int64), (np.arange(c) + 0.5) / c, frame_ranges=ranges,
                    frame_features=np.zeros((c, 1), np.float32), labels=z.astype(np.int16))
     ot = None if objects is None else np.asarray(objects, dtype=np.int64)
-    return doc, Assignment(name, z, np.eye(5)[z], object_topics=ot)
+    return doc, Assignment(name, z, np.eye(n_topics)[z], object_topics=ot)
 
 
 # Topics: 0 fetch, 1 pour, 2 put back (always after 0 and 1), 3 and 4 another activity.
@@ -116,3 +117,16 @@ def test_no_candidate_without_a_missing_topic_or_a_point():
     assert rank_candidates(s, a, clip_segments(doc, a), [Boundary(0.5, 2, 1, 2)]) == []
     doc, a = video("q", [0, 0])
     assert rank_candidates(s, a, clip_segments(doc, a), []) == []
+
+
+def test_evidence_ranks_the_companion_above_a_merely_common_topic():
+    """Topic 5 ends 90% of the videos whatever else happens; 2 follows 0 and 1 in 4 of 5. In a
+    query with 0 and 1 but neither 2 nor 5, 5 is the more probable absent topic, 2 the one
+    the present topics point to: evidence ranks 2 first, probability 5."""
+    train = ([[0, 1, 2, 5]] * 4 + [[0, 1, 5]] + [[3, 4, 5]] * 4 + [[3, 4]])
+    docs, assigns = zip(*(video(f"v{i}", z, n_topics=6) for i, z in enumerate(train)),
+                        strict=True)
+    s = learn_structure(docs, assigns, 6)
+    present = present_topics(np.array([0, 1]), 6)
+    prob, evid = expectation(s, present, "probability"), expectation(s, present, "evidence")
+    assert prob[5] > prob[2] and evid[2] > evid[5]

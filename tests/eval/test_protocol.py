@@ -333,7 +333,7 @@ def test_default_detection_learns_from_normal_videos_and_calibrates_without_labe
     d = {x["query"]: x for x in r.detections}
     assert d["test_forgot0"]["forgotten"] and d["test_forgot0"]["action_class"] == 2
     assert d["test_forgot0"]["top_classes"][0] == 2 and d["test_forgot0"]["missing_classes"] == [2]
-    assert d["test_forgot0"]["score"] == pytest.approx(math.log(d["test_forgot0"]["expectation"]))
+    assert d["test_forgot0"]["score"] == d["test_forgot0"]["expectation"]
     assert d["test_full"]["reason"] == "all_topics_present"
     # the two labelled forgotten training videos check the pseudo calibration: both right
     assert r.labelled_check == 1.0

@@ -32,12 +32,7 @@ from dataclasses import asdict, dataclass, replace
 import numpy as np
 
 from wbtm.detection.bank import SegmentBank, finite_box, object_clips
-from wbtm.detection.ranking import (
-    Structure,
-    presence_probability,
-    present_topics,
-    rank_candidates,
-)
+from wbtm.detection.ranking import Structure, expectation, present_topics, rank_candidates
 from wbtm.detection.score import forget_score
 from wbtm.detection.segments import clip_segments, segmentation_points, smoothed
 from wbtm.detection.spec import DetectSpec
@@ -55,9 +50,10 @@ class Detection:
     ``"below_threshold"``. The candidate fields (topics, class, retrieved segment, point, score,
     boxes) describe the best candidate whenever there was one, claimed or not, so that a
     threshold can be chosen afterwards (:func:`apply_threshold`). ``score`` is the claim score
-    (``DetectSpec.claim_score``: log of ``expectation``, the presence probability of the chosen
-    topic, or ``forget_score``); ``missing_topics`` and ``top_topics`` (the action-topics of the
-    ranked tuples forget_score chose among, best first) say what the ranking saw.
+    (``DetectSpec.claim_score``: ``expectation``, how much the chosen topic is expected given
+    the present ones, :func:`wbtm.detection.ranking.expectation`, or ``forget_score``);
+    ``missing_topics`` and ``top_topics`` (the action-topics of the ranked tuples forget_score
+    chose among, best first) say what the ranking saw.
     ``object_box`` is filled by the caller from :func:`wbtm.detection.locate.locate_forgotten`
     (``box_source`` says how: ``"depth_change"``, ``"superpixels"``, or ``"query_box"`` when no
     colour frame was available).
@@ -187,7 +183,7 @@ def detect(
     retrievable = {k for k in missing if bank.candidates(k, None, exclude_video)}
     if spec.ranking == "structure":
         ranked = rank_candidates(structure, assignment, segs, points, spec.time_weight,
-                                 allowed=retrievable)
+                                 allowed=retrievable, term=spec.presence)
     else:
         times = np.array([b.time for b in points])
         ranked = [c for c in estimator.forgotten_candidates(document, assignment, times)
@@ -219,13 +215,12 @@ def detect(
         return Detection(document.name, False, "no_candidates", threshold=threshold,
                          missing_topics=missing, top_topics=top_topics)
     fs, c, s = best
-    expectation = None
+    expected = None
     if structure is not None:
-        p = presence_probability(structure, present_topics(assignment.action_topics,
-                                                           n_topics, 1))
-        expectation = float(p[c.action_topic])
-    score = (fs if spec.claim_score == "forget_score"
-             else math.log(max(expectation, 1e-300)))
+        e = expectation(structure, present_topics(assignment.action_topics, n_topics, 1),
+                        spec.presence)
+        expected = float(e[c.action_topic])
+    score = fs if spec.claim_score == "forget_score" else expected
     b = points[c.boundary]
     claimed = score >= threshold
     qbox, qframe = _query_object(document, assignment, c.object_topic)
@@ -245,7 +240,7 @@ def detect(
         score=score,
         threshold=threshold,
         forget_score=fs,
-        expectation=expectation,
+        expectation=expected,
         missing_topics=missing,
         top_topics=top_topics,
         query_box=qbox,

@@ -16,8 +16,14 @@ forgotten:
 * **position**: the normalised time of k's segments (mean, standard deviation) in training.
 * **objects**: P(p | k), the share of k's training segments whose object-topic is p.
 
-The candidate tuple (k, p, point) scores ``log P(k present | query) + time_weight * (order +
-log N(t_point | position of k)) + log P(p | k)``. The paper's Eq. 3 (the estimator's own
+The candidate tuple (k, p, point) scores ``E(k | query) + time_weight * (order +
+log N(t_point | position of k)) + log P(p | k)``, where the expectation E is, by default, the
+*evidence* the present topics give for k: logit P(k present | query) - logit P(k present), the
+log-odds they add over k's base rate. Ranked by log P(k present | query) instead, topics that are
+merely common (leaving the room at the end, in 80% of the videos) outrank the companion of what
+was done (the book put back after it was fetched), and a full video that lacks a common topic
+looks as forgetful as one that lacks an expected one (measured on oracle segments, see
+docs/design.md). The paper's Eq. 3 (the estimator's own
 :meth:`~wbtm.models.base.Estimator.forgotten_candidates`) stays available in
 :func:`wbtm.detection.detect.detect`.
 
@@ -42,7 +48,7 @@ from wbtm.features.corpus import MISSING_WORD, Document
 from wbtm.models.base import Assignment, Candidate
 
 __all__ = ["Structure", "present_topics", "learn_structure", "rank_candidates",
-           "presence_probability"]
+           "presence_probability", "expectation"]
 
 _MIN_SD = 0.05  # normalised time: a topic seen at one place still has some spread
 
@@ -176,23 +182,36 @@ def presence_probability(structure: Structure, present: np.ndarray) -> np.ndarra
     return 1.0 / (1.0 + np.exp(-logit))
 
 
+def expectation(structure: Structure, present: np.ndarray, term: str = "evidence") -> np.ndarray:
+    """(K,) how much each topic is expected in a query with these present topics:
+    ``"evidence"``, the log-odds the present topics add to k's presence over its base rate in
+    training (logit P(k | present) - logit P(k)): an action expected *because of* what the
+    person did, not merely common; ``"probability"``, log P(k | present)."""
+    p = np.clip(presence_probability(structure, present), 1e-12, 1 - 1e-12)
+    if term == "probability":
+        return np.log(p)
+    base = np.clip(structure.base_rate, 1e-3, 1 - 1e-3)
+    return np.log(p / (1 - p)) - np.log(base / (1 - base))
+
+
 def _log_normal(t: float, mean: float, sd: float) -> float:
     return -0.5 * ((t - mean) / sd) ** 2 - math.log(sd) - 0.5 * math.log(2 * math.pi)
 
 
 def rank_candidates(structure: Structure, assignment: Assignment,
                     segments: Sequence[QuerySegment], points: Sequence[Boundary],
-                    time_weight: float = 1.0, allowed: set[int] | None = None
-                    ) -> list[Candidate]:
+                    time_weight: float = 1.0, allowed: set[int] | None = None,
+                    term: str = "evidence") -> list[Candidate]:
     """Every (missing action-topic, object-topic, point) tuple scored as in the module
-    docstring, best first (``allowed``: the action-topics that may be candidates; default every
-    missing one). Without object association ``object_topic`` is None."""
+    docstring (the presence term per ``term``, :func:`expectation`), best first (``allowed``:
+    the action-topics that may be candidates; default every missing one). Without object
+    association ``object_topic`` is None."""
     K = structure.n_topics
     present = present_topics(assignment.action_topics, K, structure.min_run_clips)
     missing = [k for k in range(K) if not present[k] and (allowed is None or k in allowed)]
     if not missing or not points:
         return []
-    log_p = np.log(np.clip(presence_probability(structure, present), 1e-300, None))
+    log_p = expectation(structure, present, term)
     seg_topics = [s.action_topic for s in segments]
     out = []
     for k in missing:

@@ -15,6 +15,7 @@ from wbtm.features.frames import FRAME_RULES
 __all__ = ["DetectSpec", "RANKINGS", "CLAIM_SCORES", "CALIBRATIONS", "THRESHOLD_VIDEOS"]
 
 RANKINGS = ("structure", "paper")
+PRESENCE_TERMS = ("evidence", "probability")
 CLAIM_SCORES = ("presence", "forget_score")
 CALIBRATIONS = ("pseudo", "labelled")
 THRESHOLD_VIDEOS = ("forgotten", "all")
@@ -31,9 +32,12 @@ class DetectSpec:
         ``"structure"``: candidates ranked by what normal training videos showed
         (:mod:`wbtm.detection.ranking`: presence given the present topics, order and position,
         object); ``"paper"``: the estimator's Eq. 3.
+    presence : {"evidence", "probability"}
+        The ranking's presence term (:func:`wbtm.detection.ranking.expectation`): the log-odds
+        the present topics add to a topic over its base rate, or log P(topic | present ones).
     claim_score : {"presence", "forget_score"}
-        The score a detection is claimed on: P(the chosen topic present | the query's present
-        topics) (needs ``ranking="structure"``), or the paper's forget_score.
+        The score a detection is claimed on: the presence term of the chosen topic (needs
+        ``ranking="structure"``), or the paper's forget_score.
     top_tuples : int
         How many best tuples forget_score chooses a training segment among (3: the paper).
     time_weight : float
@@ -66,6 +70,7 @@ class DetectSpec:
     """
 
     ranking: str = "structure"
+    presence: str = "evidence"
     claim_score: str = "presence"
     top_tuples: int = 3
     time_weight: float = 1.0
@@ -84,6 +89,7 @@ class DetectSpec:
         for name in ("time_weights", "presence_range"):  # OmegaConf gives lists
             object.__setattr__(self, name, tuple(float(v) for v in getattr(self, name)))
         _choice("ranking", self.ranking, RANKINGS)
+        _choice("presence", self.presence, PRESENCE_TERMS)
         _choice("claim_score", self.claim_score, CLAIM_SCORES)
         _choice("calibration", self.calibration, CALIBRATIONS)
         _choice("threshold_videos", self.threshold_videos, THRESHOLD_VIDEOS)
