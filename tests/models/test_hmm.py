@@ -463,3 +463,19 @@ def test_cuda_fit_matches_cpu(tmp_path: Path):
         np.testing.assert_array_equal(a.object_topics, b.object_topics)
     back = HMM.load(gpu.save(tmp_path / "gpu.pt"))  # a CUDA-trained model loads on the CPU
     assert back.action_params_.trans.device.type == "cpu"
+
+
+def test_self_transition_pseudocount_is_added_to_the_diagonal_only():
+    """The sticky prior: m_step's transition rows are (expected counts + a + kappa [i = j]),
+    normalised, worked out on one hand-made set of counts."""
+    rng = np.random.default_rng(SEED)
+    K, V = 3, 4
+    seqs = [rng.integers(V, size=n) for n in (7, 9)]
+    data = build_chain_data([seqs], [V])
+    st = e_step(_random_params(rng, K, vocab=(V,)), data)
+    sticky = replace(ML, transition_pseudocount=0.5, self_transition_pseudocount=4.0)
+    trans = m_step(st, sticky)[0].trans.numpy()
+    want = st.trans.numpy() + 0.5 + 4.0 * np.eye(K)
+    np.testing.assert_allclose(trans, want / want.sum(1, keepdims=True), atol=1e-12)
+    with pytest.raises(ValueError, match="self_transition_pseudocount"):
+        replace(ML, self_transition_pseudocount=-1.0).validate()

@@ -115,6 +115,10 @@ class HMMSpec:
         Stop when the mean log-likelihood per emitted token improves by less than this.
     start_pseudocount, transition_pseudocount, emission_pseudocount : float
         Added to the expected counts in the M-step (Dirichlet prior minus one); 0 gives ML.
+    self_transition_pseudocount : float
+        Added to the diagonal of the transition counts on top of ``transition_pseudocount``
+        (a sticky prior on staying in a state, as the sticky HDP-HMM's kappa; MAP estimate);
+        0: the paper's plain HMM.
     min_variance : float
         Added to every Gaussian variance after the M-step.
     init_window : int
@@ -153,6 +157,7 @@ class HMMSpec:
     tol: float = 1e-5
     start_pseudocount: float = 1.0
     transition_pseudocount: float = 1.0
+    self_transition_pseudocount: float = 0.0
     emission_pseudocount: float = 0.01
     min_variance: float = 1e-3
     init_window: int = 10
@@ -188,7 +193,7 @@ class HMMSpec:
         if self.n_iter < 0:
             bad("n_iter", ">= 0")
         for name in ("start_pseudocount", "transition_pseudocount", "emission_pseudocount",
-                     "min_variance", "reseed_mass", "tol"):
+                     "self_transition_pseudocount", "min_variance", "reseed_mass", "tol"):
             if not getattr(self, name) >= 0:
                 bad(name, ">= 0")
         if self.init_window < 0 or self.init_max_clips < 1 or self.kmeans_iter < 0:
@@ -467,7 +472,9 @@ def m_step(stats: EStepResult, spec: HMMSpec, data: ChainData | None = None,
     """
     start = _normalise(stats.start + spec.start_pseudocount)
     end = _normalise(stats.end + spec.start_pseudocount)
-    trans = _normalise(stats.trans + spec.transition_pseudocount)
+    sticky = spec.self_transition_pseudocount * torch.eye(
+        stats.trans.shape[-1], dtype=stats.trans.dtype, device=stats.trans.device)
+    trans = _normalise(stats.trans + spec.transition_pseudocount + sticky)
     cat = [_normalise(c + spec.emission_pseudocount) for c in stats.categorical]
     means, variances = [], []
     for gs, gx, gxx in zip(stats.g_sum, stats.g_x, stats.g_xx, strict=False):
