@@ -489,10 +489,10 @@ def init_state(hyper: Hyper, batch: Batch, generator: torch.Generator, lda_sweep
                mu: torch.Tensor | None = None, sigma: torch.Tensor | None = None,
                time=None, eps: torch.Tensor | None = None) -> SamplerState:
     """Initial state (docs/design.md, *Initialisation*): random topics, ``lda_sweeps`` plain
-    LDA sweeps (alpha, beta; with the sticky chain, if the model has one), v_d by inverse
-    stick-breaking of the smoothed LDA proportions, mu / Sigma / theta by moments. Globals
-    passed in (inference with fixed globals) are kept and used in the LDA sweeps instead of
-    being sampled."""
+    LDA sweeps (alpha, beta; with the sticky chain, if the model has one, its eps kept at
+    ``switch_prob``), v_d by inverse stick-breaking of the smoothed LDA proportions, mu / Sigma /
+    theta by moments. Globals passed in (inference with fixed globals) are kept and used in the
+    LDA sweeps instead of being sampled."""
     V, C = batch.n_videos, batch.n_positions
     K, P = hyper.n_action_topics, hyper.n_object_topics
     dev = batch.human.device
@@ -503,7 +503,10 @@ def init_state(hyper: Hyper, batch: Batch, generator: torch.Generator, lda_sweep
         z2 = torch.where(batch.has_object, z2, torch.full_like(z2, -1))
     else:
         z2 = torch.full((V, C), -1, dtype=torch.int64, device=dev)
-    lda = Hyper(**{**hyper.__dict__, "use_correlation": False, "use_time": False})
+    # the LDA sweeps keep eps at its starting value: drawn from the random first topics (one
+    # switch per clip) it would start near 1 and the chain could stay there
+    lda = Hyper(**{**hyper.__dict__, "use_correlation": False, "use_time": False,
+                   "sample_switch": False})
     state = SamplerState(z1=z1, z2=z2,
                          log_pi1=torch.full((V, K), -torch.log(torch.tensor(float(K))).item(),
                                             dtype=torch.float64, device=dev),
