@@ -19,5 +19,5 @@ mh_independence_steps: 1
 mh_random_walk_steps: 4
 mh_rw_scale: 0.5
 forgotten_word_term: none
-draw_dtype: float64
+draw_dtype: float32                 # single-precision draws (about 1e-7 relative), as tomotopy
 time_term: running

@@ -3,6 +3,7 @@ directions), and the running-statistics time term against the naive sum."""
 
 from __future__ import annotations
 
+import math
 import sys
 from pathlib import Path
 
@@ -200,6 +201,30 @@ def test_product_space_draws_match_softmax_including_underflow_rows():
         keep = p > 0
         chi = stats.chisquare(counts[keep], p[keep] / p[keep].sum() * counts.sum())
         assert chi.pvalue > 1e-4, (row, counts, p)
+
+
+def test_one_factor_draws_match_softmax_including_underflow_rows():
+    """The one-factor path (cumulative rows per video and word) against the softmax, with a
+    video whose prior puts its mass where its word has none: the product underflows to 0 in
+    every topic (e^-799 and e^-800), and the draws are redone in log space."""
+    from scipy import stats
+
+    g = torch.Generator().manual_seed(4)
+    ta = torch.tensor([[0.0, -3.0, -1.0], [-2.0, 0.0, -0.5], [-800.0, 0.0, -1.0]],
+                      dtype=torch.float64)
+    prior = torch.tensor([[math.log(0.2), math.log(0.5), math.log(0.3)], [0.0, -799.0, -1000.0]],
+                         dtype=torch.float64)
+    N = 20000
+    index = torch.stack([torch.tensor([0, 1]).repeat(N // 2), torch.full((N,), 2)])
+    u = torch.rand(2, N, 1, dtype=torch.float64, generator=g)
+    z = gibbs._draw_product([(ta, index)], prior, u)
+    for v, row, picks in ((0, 0, slice(0, None, 2)), (0, 1, slice(1, None, 2)),
+                          (1, 2, slice(None))):
+        p = torch.softmax(ta[row] + prior[v], -1).numpy()
+        counts = np.bincount(z[v, picks].numpy(), minlength=3)
+        keep = p > 1e-12
+        chi = stats.chisquare(counts[keep], p[keep] / p[keep].sum() * counts.sum())
+        assert chi.pvalue > 1e-4 and counts[~keep].sum() == 0, (v, row, counts, p)
 
 
 def test_product_space_draws_in_float32_match_softmax():

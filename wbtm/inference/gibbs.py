@@ -46,6 +46,7 @@ __all__ = ["SweepInfo", "base_logits", "sample_phi", "sample_pi", "sample_z1", "
 
 
 _DTYPES = {"float64": torch.float64, "float32": torch.float32}
+_CHUNK = 16384  # clips per block of the one-factor draws
 
 
 @dataclass(frozen=True)
@@ -141,6 +142,10 @@ def _draw_product(factors: list[tuple[torch.Tensor, torch.Tensor]], log_prior: t
     which leaves every conditional unchanged); rows whose total underflows are redone in log
     space.
 
+    With one factor whose table is small next to the clips (the LDA sweep), the cumulative
+    sums over topics of prior_d[k] T[i, k] are made once per (video, table row) and each clip
+    reads its own: one gather and one comparison per clip and topic.
+
     Parameters
     ----------
     factors : list of (table (R, K) log-space, index (V, C) int64 rows of the table)
@@ -155,20 +160,33 @@ def _draw_product(factors: list[tuple[torch.Tensor, torch.Tensor]], log_prior: t
     """
     V, C = u.shape[:2]
     K = log_prior.shape[-1]
-    # topic-major (K, V, C): every pass below is a contiguous, vectorised row operation
-    w = None
-    for table, index in factors:
-        scaled = torch.exp(table - table.amax(-1, keepdim=True)).to(dtype).T.contiguous()
-        rows = scaled.index_select(1, index.reshape(-1)).view(K, V, C)
-        w = rows if w is None else w.mul_(rows)
     prior = torch.exp(log_prior - log_prior.amax(-1, keepdim=True)).to(dtype)
-    w.mul_(prior.T[:, :, None])
-    w.cumsum_(0)
-    total = w[-1]
-    thr = u.view(V, C).to(dtype) * total
-    z = torch.zeros(V, C, dtype=torch.int64, device=u.device)
-    for k in range(K - 1):  # z = number of cumulative sums <= u * total (inverse CDF)
-        z += w[k] <= thr
+    scaled = [torch.exp(t - t.amax(-1, keepdim=True)).to(dtype) for t, _ in factors]
+    R = scaled[0].shape[0]
+    if len(factors) == 1 and R <= C:
+        # cdf[v, r, k] = sum_{j <= k} prior[v, j] table[r, j]: (V, R, K); each clip takes the
+        # row of its video and word and searches it
+        cdf = torch.cumsum(prior[:, None, :] * scaled[0][None], 2).view(V * R, K)
+        rows = (torch.arange(V, device=u.device)[:, None] * R + factors[0][1]).reshape(-1)
+        uu = u.reshape(-1, 1).to(dtype)
+        z = torch.empty(V * C, dtype=torch.int64, device=u.device)
+        for s in range(0, V * C, _CHUNK):  # chunks of clips whose rows stay in cache
+            w = cdf.index_select(0, rows[s:s + _CHUNK])                 # (chunk, K)
+            z[s:s + _CHUNK] = torch.searchsorted(w, uu[s:s + _CHUNK] * w[:, -1:],
+                                                 right=True).squeeze(1)
+        z = z.view(V, C).clamp_max_(K - 1)
+        total = cdf[:, -1].view(V, R).gather(1, factors[0][1])
+    else:
+        # topic-major (K, V, C): every pass below is a contiguous, vectorised row operation
+        w = None
+        for tab, (_, index) in zip(scaled, factors, strict=True):
+            rows = tab.T.contiguous().index_select(1, index.reshape(-1)).view(K, V, C)
+            w = rows if w is None else w.mul_(rows)
+        w.mul_(prior.T[:, :, None])
+        w.cumsum_(0)
+        total = w[-1]
+        thr = u.view(V, C).to(dtype) * total
+        z = (w[:-1] <= thr).sum(0)
     bad = ~(total > torch.finfo(dtype).tiny * 1e8)
     if bool(bad.any()):
         vi, ci = bad.nonzero(as_tuple=True)

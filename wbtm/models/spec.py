@@ -34,7 +34,8 @@ class TopicModelSpec:
     ============  ===========  ===============  ========
 
     The LDA preset also scores forgotten-action candidates by the topic priors only
-    (``forgotten_word_term = "none"``), as the paper's baseline does.
+    (``forgotten_word_term = "none"``), as the paper's baseline does, and draws its topics in
+    single precision (``draw_dtype = "float32"``, as tomotopy's LDA does).
 
     Attributes
     ----------
@@ -204,7 +205,7 @@ _PRESETS = {
     "wbtm": dict(use_objects=True, use_correlation=True, use_time=True),
     "catm": dict(use_objects=False, use_correlation=True, use_time=True),
     "lda": dict(use_objects=True, use_correlation=False, use_time=False,
-                forgotten_word_term="none"),
+                forgotten_word_term="none", draw_dtype="float32"),
 }
 
 
