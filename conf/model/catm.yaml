@@ -21,3 +21,12 @@ mh_rw_scale: 0.5
 forgotten_word_term: pair_mass
 draw_dtype: float64
 time_term: running
+# temporal coherence (docs/design.md, *Temporal coherence*); model=wbtm_paper turns it off
+sticky_chain: true                  # a sticky action-topic chain per video, sampled in blocks
+switch_prob: 0.01                   # eps, the chain's switch probability: its starting value
+sample_switch: true                 # eps sampled from its Beta conditional every sweep
+switch_prior_a: 1.0                 # Beta prior of eps
+switch_prior_b: 1.0
+z1_objects: marginal                # z1 updated with z2 summed out (conditional: the paper)
+word_temper: clip_overlap           # word likelihoods ^ (step / clip length) (none: the paper)
+object_sharing: 20.0                # phi12[k, p] shrunk toward object-topic p's pooled words

@@ -21,3 +21,11 @@ mh_rw_scale: 0.5
 forgotten_word_term: none
 draw_dtype: float32                 # single-precision draws (about 1e-7 relative), as tomotopy
 time_term: running
+sticky_chain: false                 # the paper's LDA (sticky_chain=true: the ablation)
+switch_prob: 0.01
+sample_switch: true
+switch_prior_a: 1.0
+switch_prior_b: 1.0
+z1_objects: conditional
+word_temper: none
+object_sharing: 0.0

@@ -35,11 +35,21 @@ def small(name="wbtm", **kw):
     return spec, corpus, truth
 
 
-@pytest.mark.parametrize("name", ["wbtm", "catm", "lda"])
+@pytest.mark.parametrize("name", ["wbtm", "catm", "lda", "wbtm_paper", "catm_paper"])
 def test_model_configs_convert_one_to_one(name):
     cfg = OmegaConf.merge(OmegaConf.structured(TopicModelSpec),
                           OmegaConf.load(CONF / "model" / f"{name}.yaml"))
-    assert OmegaConf.to_object(cfg) == preset(name)
+    model, _, paper = name.partition("_")
+    assert OmegaConf.to_object(cfg) == preset(model, paper=bool(paper))
+
+
+def test_presets_have_temporal_coherence_and_the_paper_model_without():
+    for name in ("wbtm", "catm"):
+        on, off = preset(name), preset(name, paper=True)
+        assert (on.sticky_chain, on.word_temper, on.object_sharing) == (True, "clip_overlap", 20.0)
+        assert on.z1_objects == "marginal"
+        assert off == replace(TopicModelSpec(name=name), use_objects=name == "wbtm")
+    assert not preset("lda").sticky_chain and preset("lda").draw_dtype == "float32"
 
 
 @pytest.mark.parametrize("name", ["default", "quick"])

@@ -25,13 +25,16 @@ class TopicModelSpec:
 
     The three models are switch sets of one sampler (see :func:`preset`):
 
-    ============  ===========  ===============  ========
-    name          use_objects  use_correlation  use_time
-    ============  ===========  ===============  ========
-    ``wbtm``      True         True             True
-    ``catm``      False        True             True
-    ``lda``       True         False            False
-    ============  ===========  ===============  ========
+    ============  ===========  ===============  ========  ============
+    name          use_objects  use_correlation  use_time  sticky_chain
+    ============  ===========  ===============  ========  ============
+    ``wbtm``      True         True             True      True
+    ``catm``      False        True             True      True
+    ``lda``       True         False            False     False
+    ============  ===========  ===============  ========  ============
+
+    The field defaults below are the paper's model; :func:`preset` turns the temporal-coherence
+    switches on for WBTM and CaTM.
 
     The LDA preset also scores forgotten-action candidates by the topic priors only
     (``forgotten_word_term = "none"``), as the paper's baseline does, and draws its topics in
@@ -201,6 +204,11 @@ class TrainSpec:
         return asdict(self)
 
 
+_COHERENT = dict(sticky_chain=True, z1_objects="marginal", word_temper="clip_overlap",
+                 object_sharing=20.0)
+"""The temporal-coherence switches (docs/design.md, *Temporal coherence*): the defaults of WBTM
+and CaTM, off in their ``paper=True`` presets and in LDA."""
+
 _PRESETS = {
     "wbtm": dict(use_objects=True, use_correlation=True, use_time=True),
     "catm": dict(use_objects=False, use_correlation=True, use_time=True),
@@ -209,11 +217,19 @@ _PRESETS = {
 }
 
 
-def preset(name: str, **overrides) -> TopicModelSpec:
-    """The spec of model ``name`` ("wbtm", "catm", "lda") with ``overrides`` applied."""
+def preset(name: str, paper: bool = False, **overrides) -> TopicModelSpec:
+    """The spec of model ``name`` ("wbtm", "catm", "lda") with ``overrides`` applied.
+
+    WBTM and CaTM have the temporal-coherence switches on (a sticky action-topic chain sampled
+    in blocks, z2 summed out of the z1 update, words tempered by the clip overlap, object-topics
+    shared across action-topics); ``paper=True`` gives the paper's model (every clip's topic
+    drawn on its own, as :class:`TopicModelSpec`'s field defaults). LDA is the paper's
+    baseline either way (the chain is an option for the ablation: ``sticky_chain=True``).
+    """
     if name not in _PRESETS:
         raise ValueError(f"model name: expected one of {MODEL_NAMES}, found {name!r}")
-    return replace(TopicModelSpec(name=name, **_PRESETS[name]), **overrides)
+    coherent = {} if paper or name == "lda" else _COHERENT
+    return replace(TopicModelSpec(name=name, **_PRESETS[name], **coherent), **overrides)
 
 
 def _check(cond: bool, msg: str) -> None:
