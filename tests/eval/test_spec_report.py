@@ -1,4 +1,4 @@
-"""The eval config group, the spec's validation, and the report writers."""
+"""The eval and detect config groups, the specs' validation, and the report writers."""
 
 import json
 import math
@@ -12,6 +12,7 @@ from omegaconf import DictConfig, OmegaConf
 from wbtm.data.video import Annotations, Forgotten
 from wbtm.detection.calibration import VideoTruth
 from wbtm.detection.locate import LocateSpec
+from wbtm.detection.spec import DetectSpec
 from wbtm.eval.protocol import truth_from_annotations
 from wbtm.eval.report import (
     PAPER_TABLE_I,
@@ -28,13 +29,13 @@ from wbtm.eval.report import (
 )
 from wbtm.eval.spec import EvalSpec
 
-CONF = Path(__file__).resolve().parents[2] / "conf" / "eval" / "default.yaml"
+CONF = Path(__file__).resolve().parents[2] / "conf"
 
 
-def compose(node):
+def compose(node, cls=EvalSpec):
     """OmegaConf.structured + merge + to_object, as wbtm.config.to_spec does, with the read-only
     flag that frozen nested dataclasses put on their nodes cleared first."""
-    base = OmegaConf.structured(EvalSpec)
+    base = OmegaConf.structured(cls)
 
     def unfreeze(n):
         OmegaConf.set_readonly(n, False)
@@ -48,28 +49,41 @@ def compose(node):
 
 
 def test_default_yaml_is_the_spec_default():
-    spec = compose(yaml.safe_load(CONF.read_text()))
+    spec = compose(yaml.safe_load((CONF / "eval" / "default.yaml").read_text()))
     assert spec == EvalSpec()
     assert isinstance(spec.seeds, tuple) and hash(spec)
-    assert spec.methods == ("hmm", "lda", "catm", "wbtm")
+    assert spec.methods == ("hmm", "lda", "catm", "wbtm") and spec.oracle == "none"
+    detect = compose(yaml.safe_load((CONF / "detect" / "default.yaml").read_text()), DetectSpec)
+    assert detect == DetectSpec() and hash(detect)
+    assert (detect.ranking, detect.presence, detect.calibration) == \
+        ("structure", "evidence", "pseudo")
 
 
 def test_overrides_and_validation():
-    spec = compose({"seeds": [3, 4], "n_action_topics_sweep": [10, 20],
-                    "locate": {"method": "felzenszwalb"}})
-    assert spec.seeds == (3, 4) and spec.locate == LocateSpec(method="felzenszwalb")
+    spec = compose({"seeds": [3, 4], "n_action_topics_sweep": [10, 20], "oracle": "labels"})
+    assert spec.seeds == (3, 4) and spec.oracle == "labels"
+    detect = compose({"locate": {"method": "felzenszwalb"}, "time_weights": [1, 2]}, DetectSpec)
+    assert detect.locate == LocateSpec(method="felzenszwalb") and detect.time_weights == (1, 2)
     with pytest.raises(ValueError, match="eval.methods"):
         EvalSpec(methods=("svm",))
-    with pytest.raises(ValueError, match="eval.frame_rule"):
-        EvalSpec(frame_rule="middle")
-    with pytest.raises(ValueError, match="eval.threshold_videos"):
-        EvalSpec(threshold_videos="test")
+    with pytest.raises(ValueError, match="eval.oracle"):
+        EvalSpec(oracle="truth")
     with pytest.raises(ValueError, match="eval.seeds"):
         EvalSpec(seeds=(1, 1))
-    with pytest.raises(ValueError, match="eval.min_run_clips"):
-        EvalSpec(min_run_clips=0)
     with pytest.raises(ValueError, match="n_action_topics_sweep"):
         EvalSpec(n_action_topics_sweep=(1,))
+    with pytest.raises(ValueError, match="detect.frame_rule"):
+        DetectSpec(frame_rule="middle")
+    with pytest.raises(ValueError, match="detect.threshold_videos"):
+        DetectSpec(threshold_videos="test")
+    with pytest.raises(ValueError, match="detect.top_tuples / min_run_clips"):
+        DetectSpec(min_run_clips=0)
+    with pytest.raises(ValueError, match="needs detect.ranking='structure'"):
+        DetectSpec(ranking="paper")  # claim_score presence needs the structure
+    with pytest.raises(ValueError, match="detect.forgotten_share"):
+        DetectSpec(forgotten_share=1.0)
+    with pytest.raises(ValueError, match="detect.presence_range"):
+        DetectSpec(presence_range=(0.9, 0.1))
     with pytest.raises(Exception, match="unknown_key"):
         compose({"unknown_key": 1})
 

@@ -1,0 +1,152 @@
+"""The sampler's ablation on a dataset's TRAINING split: each temporal-coherence change of WBTM
+on its own and all together, with the temporal weight c re-examined, over seeds.
+
+For every configuration and seed it fits WBTM (or CaTM) on the training videos of each scene,
+infers them with the globals fixed and scores the training split under its own topic-to-class
+mapping: segments per video against the true count, Frame-Acc, Seg-Acc, Seg-AP. Nothing here
+looks at the test split, so its tables can choose defaults. Writes ``choose_sampler.json``
+and ``choose_sampler.md`` in ``--out`` (a row per configuration and scene, mean ± std over
+seeds), one line per run as it goes.
+
+    python scripts/choose_sampler.py DATASET --out runs/choose [--seeds 0,1,2]
+        [--configs paper,chain,...] [--scenes office,kitchen] [--sweeps 200]
+
+DATASET is a dataset folder (``wbtm-simulate preset=bench out=DATASET``); features come from
+the cache (``--cache``, default ~/.cache/wbtm), extracted first when missing.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import torch
+
+COHERENT = dict(sticky_chain=True, z1_objects="marginal", word_temper="clip_overlap",
+                object_sharing=20.0)
+CONFIGS = {
+    "paper": ("wbtm", {}),
+    "marginal": ("wbtm", {"z1_objects": "marginal"}),
+    "temper": ("wbtm", {"word_temper": "clip_overlap"}),
+    "sharing": ("wbtm", {"object_sharing": 20.0}),
+    "chain": ("wbtm", {"sticky_chain": True}),
+    "chain+temper": ("wbtm", {"sticky_chain": True, "word_temper": "clip_overlap"}),
+    "all": ("wbtm", COHERENT),
+    "all, c=0.3": ("wbtm", {**COHERENT, "temporal_weight": 0.3}),
+    "all, c=3": ("wbtm", {**COHERENT, "temporal_weight": 3.0}),
+    "all, eps fixed 0.01": ("wbtm", {**COHERENT, "sample_switch": False}),
+    "catm paper": ("catm", {}),
+    "catm all": ("catm", {k: v for k, v in COHERENT.items() if k != "object_sharing"}),
+}
+
+
+def training_split(dataset, scene: str, cache: Path | None):
+    from wbtm.features.pipeline import build_corpus
+    from wbtm.features.spec import FeaturesSpec
+
+    corpus, _ = build_corpus(dataset, scene, FeaturesSpec(), cache_dir=cache, progress=False)
+    names = set(corpus.meta.get("train", dataset.scenes[scene].train))
+    return replace(corpus, documents=tuple(d for d in corpus.documents if d.name in names))
+
+
+def true_segments(labels: np.ndarray) -> int:
+    y = np.asarray(labels)
+    y = y[y > 0]
+    return 1 + int(np.sum(np.diff(y) != 0)) if y.size else 0
+
+
+def score(docs, assignments, k: int) -> dict[str, float]:
+    from wbtm.eval.mapping import apply_mapping, fit_mapping
+    from wbtm.eval.metrics import (
+        clip_confidence,
+        frame_accuracy,
+        segment_accuracy,
+        segment_average_precision,
+    )
+    from wbtm.features.frames import frame_predictions
+
+    frames = [frame_predictions(a.action_topics, d.frame_ranges, d.num_frames,
+                                clip_confidence(a.action_topics, a.action_probs))
+              for d, a in zip(docs, assignments, strict=True)]
+    mapping = fit_mapping([z for z, _ in frames], [d.labels for d in docs], k)
+    labels = [np.asarray(d.labels, np.int64) for d in docs]
+    classes = [apply_mapping(z, mapping) for z, _ in frames]
+    return {
+        "segments": float(np.mean([1 + np.sum(np.diff(a.action_topics) != 0)
+                                   for a in assignments])),
+        "true_segments": float(np.mean([true_segments(d.labels) for d in docs])),
+        "frame_acc": frame_accuracy(labels, classes).mean,
+        "seg_acc": segment_accuracy(labels, classes).mean,
+        "seg_ap": segment_average_precision(labels, classes, [c for _, c in frames]).mean,
+    }
+
+
+def _cell(rows: list[dict], key: str, scale: float = 100.0) -> str:
+    v = np.array([x[key] for x in rows]) * scale
+    return f"{v.mean():.1f} ± {v.std(ddof=1) if len(v) > 1 else 0:.1f}"
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("dataset")
+    ap.add_argument("--out", required=True)
+    ap.add_argument("--seeds", default="0,1,2")
+    ap.add_argument("--configs", default=",".join(CONFIGS))
+    ap.add_argument("--scenes", default="")
+    ap.add_argument("--sweeps", type=int, default=200)
+    ap.add_argument("--cache", default="")
+    args = ap.parse_args()
+
+    from wbtm.cli.features import cache_path
+    from wbtm.data import open_dataset
+    from wbtm.models.spec import TrainSpec, preset
+    from wbtm.models.topic_model import TopicModel
+
+    torch.set_num_threads(1)
+    dataset = open_dataset(Path(args.dataset))
+    scenes = args.scenes.split(",") if args.scenes else sorted(dataset.scenes)
+    configs = args.configs.split(",")
+    unknown = [c for c in configs if c not in CONFIGS]
+    if unknown:
+        raise SystemExit(f"--configs: unknown {unknown}; known: {list(CONFIGS)}")
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    cache = cache_path(args.cache)
+    rows = []
+    for scene in scenes:
+        train = training_split(dataset, scene, cache)
+        for name in configs:
+            method, overrides = CONFIGS[name]
+            for seed in map(int, args.seeds.split(",")):
+                spec = preset(method, paper=True, **overrides)
+                corpus = train if spec.use_objects else replace(train, n_object_words=0)
+                model = TopicModel(spec, TrainSpec(n_sweeps=args.sweeps,
+                                                   burn_in=args.sweeps // 2, seed=seed))
+                t0 = time.perf_counter()
+                model.fit(corpus)
+                fit_s = time.perf_counter() - t0
+                row = {"scene": scene, "config": name, "seed": seed, "fit_s": round(fit_s, 1),
+                       "switch_prob": model.switch_prob_,
+                       "chain_accept": model.history_[-1].get("chain/accept"),
+                       **score(corpus.documents, model.infer(corpus), spec.n_action_topics)}
+                rows.append(row)
+                print(json.dumps(row), flush=True)
+                (out / "choose_sampler.json").write_text(json.dumps(rows, indent=1))
+    lines = ["| scene | configuration | segments / video (true) | Frame-Acc | Seg-Acc | Seg-AP |",
+             "|---|---|---|---|---|---|"]
+    for scene in scenes:
+        for name in configs:
+            r = [x for x in rows if x["scene"] == scene and x["config"] == name]
+            lines.append(f"| {scene} | {name} | {_cell(r, 'segments', 1)} "
+                         f"({r[0]['true_segments']:.1f}) | {_cell(r, 'frame_acc')} | "
+                         f"{_cell(r, 'seg_acc')} | {_cell(r, 'seg_ap')} |")
+    (out / "choose_sampler.md").write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+
+
+if __name__ == "__main__":
+    main()
