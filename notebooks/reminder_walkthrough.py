@@ -14,8 +14,12 @@
 # %% [markdown]
 # # A reminder, step by step (Algorithm 1)
 #
-# One test video through Watch-Bot's forgotten-action detection, every step spelled out with
-# the same functions `wbtm-eval` uses (`wbtm.detection`):
+# One test video through Watch-Bot's forgotten-action detection as the paper has it (Eq. 3,
+# forget_score, the threshold chosen on the training split's forgotten videos), every step
+# spelled out with the same functions `wbtm-eval` uses (`wbtm.detection`). wbtm's default ranks
+# the candidates by what normal videos showed and calibrates without labels
+# (`docs/design.md`, *Eq. 3 and the forgotten-action ranking*); this walkthrough follows the
+# paper (`detect.ranking=paper detect.claim_score=forget_score detect.calibration=labelled`):
 #
 # 1. assign action-topics to the query's clips (inference with the learned model);
 # 2. merge clips into **segments** and find the **segmentation points**;
@@ -27,9 +31,9 @@
 # 7. **locate** the related object in the current (last) frame: superpixels near the object
 #    seen in the query and in the retrieved segment, merged, the largest boxed.
 #
-# At the end the step-by-step result is checked against `patching.detect`. In the tiny mode
-# the model is too short-trained to be right (it only shows the machinery); run it without
-# `WBTM_NOTEBOOK_TINY` for a meaningful answer. Settings come from
+# At the end the step-by-step result is checked against `wbtm.detection.detect.detect`. In the
+# tiny mode the model is too short-trained to be right (it only shows the machinery); run it
+# without `WBTM_NOTEBOOK_TINY` for a meaningful answer. Settings come from
 # the environment, as in `explore_model.py`: `WBTM_NOTEBOOK_TINY=1` (a tiny simulated scene,
 # seconds), `WBTM_DATA_ROOT`, `WBTM_SCENE` (default `office`), `WBTM_VIDEO` (a test video name;
 # default the first test video with a forgotten action), `WBTM_CACHE_DIR`,
@@ -54,10 +58,11 @@ from wbtm.config import to_spec
 from wbtm.data import open_dataset
 from wbtm.detection.bank import SegmentBank
 from wbtm.detection.calibration import choose_threshold
-from wbtm.detection.detect import TOP_TUPLES, apply_threshold, detect
+from wbtm.detection.detect import apply_threshold, detect
 from wbtm.detection.locate import locate_object
 from wbtm.detection.score import forget_score
 from wbtm.detection.segments import clip_segments, segmentation_points
+from wbtm.detection.spec import DetectSpec
 from wbtm.eval.mapping import fit_mapping
 from wbtm.eval.metrics import (
     box_iou,
@@ -67,7 +72,6 @@ from wbtm.eval.metrics import (
 )
 from wbtm.eval.protocol import scene_data
 from wbtm.eval.report import detection_picture, write_json, write_png
-from wbtm.eval.spec import EvalSpec
 from wbtm.features.frames import frame_predictions
 from wbtm.features.pipeline import build_corpus
 from wbtm.features.spec import FeaturesSpec
@@ -118,8 +122,9 @@ else:
     FEATURES = to_spec(conf("features/default.yaml"), FeaturesSpec, "features")
     MODEL = model_spec(conf("model/wbtm.yaml"))
     TRAIN = train_spec(conf("train/default.yaml"))
-EVAL = to_spec(conf("eval/default.yaml"), EvalSpec, "eval")
-RULE, ENDS, MIN_RUN = EVAL.frame_rule, EVAL.include_video_ends, EVAL.min_run_clips
+PAPER = dataclasses.replace(to_spec(conf("detect/default.yaml"), DetectSpec, "detect"),
+                            ranking="paper", claim_score="forget_score", calibration="labelled")
+RULE, ENDS, MIN_RUN = PAPER.frame_rule, PAPER.include_video_ends, PAPER.min_run_clips
 
 # %% [markdown]
 # ## Data and model
@@ -257,7 +262,7 @@ for c in ranked:
     if (c.action_topic, c.object_topic, c.boundary) not in seen:
         seen.add((c.action_topic, c.object_topic, c.boundary))
         top.append(c)
-    if len(top) == TOP_TUPLES:
+    if len(top) == PAPER.top_tuples:
         break
 
 def log_prior(c) -> float:
@@ -316,8 +321,8 @@ for doc in train_docs:
     t = scene.truth_of(doc.name)
     if not t.forgotten_class:
         continue
-    d = detect(doc, train_a[doc.name], model, bank, -math.inf, topic_classes, ENDS,
-               exclude_video=doc.name, frame_rule=RULE, min_run_clips=MIN_RUN)
+    d = detect(doc, train_a[doc.name], bank, PAPER, estimator=model, topic_classes=topic_classes,
+               exclude_video=doc.name)
     seg_labels = None if d.video is None else bank.frame_labels(d.video, d.start, d.end)
     scores.append(d.score)
     oks.append(d.video is not None and forgotten_correct(t.forgotten_class, True, seg_labels))
@@ -374,7 +379,7 @@ if (best_tuple is not None and query.object_boxes is not None
             current, qbox, best_segment.box,
             reference_patch=crop(read(best_segment.video, best_segment.box_frame),
                                  best_segment.box),
-            query_patch=crop(read(query.name, qframe), qbox), spec=EVAL.locate)
+            query_patch=crop(read(query.name, qframe), qbox), spec=PAPER.locate)
 print("query's object box:", qbox, "\nlocated box:", located_box,
       "\ntrue box:", truth.object_box)
 if truth.object_box is not None and located_box is not None:
@@ -386,8 +391,8 @@ if truth.object_box is not None and located_box is not None:
 
 # %%
 detection = apply_threshold(
-    detect(query, assignment, model, bank, -math.inf, topic_classes, ENDS, frame_rule=RULE,
-           min_run_clips=MIN_RUN), threshold)
+    detect(query, assignment, bank, PAPER, estimator=model, topic_classes=topic_classes),
+    threshold)
 stepwise = {
     "forgotten": bool(claimed), "action_topic": None if best_tuple is None
     else best_tuple.action_topic, "object_topic": None if best_tuple is None
@@ -398,7 +403,7 @@ stepwise = {
     "query_box": qbox, "query_box_frame": qframe,
 }
 matches = all(getattr(detection, k) == v for k, v in stepwise.items())
-print("step by step == patching.detect:", matches)
+print("step by step == detection.detect:", matches)
 seg_labels = (None if not claimed else bank.frame_labels(best_segment.video, best_segment.start,
                                                          best_segment.end))
 fa_correct = forgotten_correct(truth.forgotten_class, claimed, seg_labels)

@@ -22,14 +22,14 @@ APPS = {"simulate": "simulate", "features": "features", "train": "train", "eval"
 GROUPS = {
     "simulate": {"sim", "preset"},
     "features": {"data", "features"},
-    "train": {"data", "features", "model", "train"},
+    "train": {"data", "features", "model", "train", "detect"},
     "eval": {"data", "sim", "features", "model@models.hmm", "model@models.lda",
-             "model@models.catm", "model@models.wbtm", "train", "eval", "experiment"},
+             "model@models.catm", "model@models.wbtm", "train", "eval", "detect", "experiment"},
     "bench": set(),
-    "watch": {"runtime", "source", "eval"},
+    "watch": {"runtime", "source", "detect"},
 }
-ALL_GROUPS = {"data", "eval", "experiment", "features", "model", "preset", "runtime", "sim",
-              "source", "train"}
+ALL_GROUPS = {"data", "detect", "eval", "experiment", "features", "model", "preset", "runtime",
+              "sim", "source", "train"}
 TINY_SIM = ["sim.splits=[{scene:office,train_full:1,train_forgotten:0,test_full:0,"
             "test_forgotten:0}]", "sim.render=false", "sim.duration_scale=0.12",
             "sim.max_actions=3", "sim.n_jobs=1", "sim.progress=false"]
@@ -62,7 +62,7 @@ def test_misspelt_preset_fails_before_any_work_and_lists_the_presets(tmp_path):
     res = _run("simulate", "preset=tiny", "sim.n_jobs=1", f"out={tmp_path / 'ds'}",
                f"hydra.run.dir={tmp_path / 'run'}", cwd=tmp_path)
     line = _one_line_error(res, "simulate")
-    assert "preset=tiny" in line and "valid: bench, paper, small" in line
+    assert "preset=tiny" in line and "valid: bench, demo, paper, small" in line
     assert not (tmp_path / "ds").exists()
     summary = _summary(tmp_path / "run")
     assert summary["app"] == "wbtm-simulate" and summary["status"] == "error"
@@ -242,8 +242,8 @@ def test_watch_prints_an_infinite_threshold_with_what_to_do(bundle, tmp_path):
     events = [json.loads(x) for x in res.stdout.splitlines() if x.startswith("{")]
     none = next(e for e in events if e["event"] == "no_reminder")
     assert none["threshold"] == "inf" and "pass threshold=<value>" in none["hint"]
-    assert "threshold inf: no forget_score threshold claims" in res.stderr
-    assert "threshold inf" in (run / "watch.log").read_text()
+    assert "the claim threshold is inf, so no forgotten action is ever claimed" in res.stderr
+    assert "threshold is inf" in (run / "watch.log").read_text()
     summary = _summary(run)
     assert summary["app"] == "wbtm-watch" and summary["threshold"] == "inf"
     assert summary["frames"] == 60 and summary["reminders"] == []

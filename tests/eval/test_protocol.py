@@ -232,7 +232,10 @@ def test_run_protocol_writes_the_run_directory(tmp_path):
     assert (tmp_path / "plots" / "office_segmentation.png").stat().st_size > 0
     assert (tmp_path / "plots" / "office_forgotten.png").stat().st_size > 0
     assert (tmp_path / "pictures" / "office" / "wbtm_test_forgot0.png").exists()
-    assert len(logged) == 12 and logged[0].startswith("office hmm seed 0 K 3")
+    runs_logged = [x for x in logged if " K " in x]
+    assert len(runs_logged) == 12 and runs_logged[0].startswith("office hmm seed 0 K 3")
+    pictures = [x for x in logged if "reminded of" in x]
+    assert pictures and all(x.endswith(".png") and "put-back-book" in x for x in pictures)
 
 
 def test_aggregate_mean_std_and_nulls():
@@ -361,6 +364,7 @@ def test_run_protocol_writes_the_attribution_beside_its_controls(tmp_path):
     # always "none": only the full video right; position-only: class 2 is the one absent class
     assert att["none"]["fa_acc"] == pytest.approx(1 / 3) and att["none"]["recall"] == 0.0
     assert att["position"]["recall"] == 1.0 and att["position"]["full_no_claim"] == 1.0
+    assert '| always "none" |  |  |  | 33.3 |  |' in (tmp_path / "table.md").read_text()
     table = (tmp_path / "attribution.md").read_text()
     assert "| ranked_first | 100.0 | - | 100.0 |" in table
     assert "| class_has_topic | 100.0 | - | - |" in table

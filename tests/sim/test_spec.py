@@ -52,7 +52,7 @@ def test_bad_values_name_the_parameter():
         preset("huge")
 
 
-@pytest.mark.parametrize("name", ["bench", "paper"])
+@pytest.mark.parametrize("name", ["bench", "paper", "demo"])
 def test_benchmark_presets_give_forgettable_actions_at_least_one_clip(name):
     """A forgettable action shorter than one 20-frame clip can get no clip topic, so no model
     could detect it forgotten (measured at the small preset's pace, 0.25: 7 to 14 frames)."""

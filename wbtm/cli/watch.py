@@ -162,7 +162,7 @@ def main(cfg) -> int:
             "labelled": "chosen on the training videos with a labelled forgotten action",
             "none": "nothing to calibrate on: claims whenever there is a candidate"}[cal.rule])
         if cal.threshold == math.inf:
-            log.warning("threshold inf: %s", INF_THRESHOLD_HINT)
+            log.warning(INF_THRESHOLD_HINT)
         with open(output_dir() / "events.jsonl", "w") as events:
             report = run_watch(runtime, source, detector, out=_Tee(sys.stdout, events),
                                camera=camera)

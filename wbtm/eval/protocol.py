@@ -527,8 +527,14 @@ def run_protocol(
                 with open(out / "detections.jsonl", "a") as fh:
                     for d in res.detections:
                         fh.write(json.dumps(to_jsonable(d)) + "\n")
+                named = {d["query"]: d.get("class_name") or f"topic {d['action_topic']}"
+                         for d in res.detections}
                 for video, pic in res.pictures.items():
-                    write_png(out / "pictures" / scene.name / f"{method}_{video}.png", pic)
+                    path = out / "pictures" / scene.name / f"{method}_{video}.png"
+                    write_png(path, pic)
+                    if log is not None:
+                        log(f"{scene.name} {method} seed {seed}: {video} reminded of "
+                            f"{named[video]}: {path}")
         return res, rec
 
     for scene in scenes:
@@ -560,7 +566,8 @@ def run_protocol(
     results = aggregate(records)
     if out is not None:
         write_json(out / "results.json", results)
-        (out / "table.md").write_text(markdown_table(results) + "\n")
+        none = {scene: a["none"]["fa_acc"] for scene, a in attribution.items()}
+        (out / "table.md").write_text(markdown_table(results, none=none) + "\n")
         write_json(out / "attribution.json", attribution)
         (out / "attribution.md").write_text(attribution_table(attribution) + "\n")
         if sweep_records:

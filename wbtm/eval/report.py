@@ -141,8 +141,11 @@ def _paper_scene(scene: str) -> str | None:
 def markdown_table(
     results: Mapping[str, Mapping[str, Mapping[str, Any]]],
     paper: Mapping[str, Mapping[str, Mapping[str, float | None]]] = PAPER_TABLE_I,
+    none: Mapping[str, float | None] | None = None,
 ) -> str:
-    """Table I per scene: ours as ``mean ± std`` in percent, the paper's figure beside it."""
+    """Table I per scene: ours as ``mean ± std`` in percent, the paper's figure beside it;
+    with ``none`` ({scene: FA-Acc of always answering "no forgotten action"}), a last row
+    for that baseline."""
     scenes: list[str] = []
     for per_scene in results.values():
         scenes += [s for s in per_scene if s not in scenes]
@@ -168,6 +171,9 @@ def markdown_table(
                     cell += f" ({_fmt(p)})"
                 cells.append(cell)
             lines.append(f"| {_title(method)} | " + " | ".join(cells) + " |")
+        if none is not None and none.get(scene) is not None:
+            cells = [_fmt(none[scene]) if k == "fa_acc" else "" for k in METRICS]
+            lines.append('| always "none" | ' + " | ".join(cells) + " |")
         lines.append("")
     return "\n".join(lines)
 

@@ -131,9 +131,9 @@ def _speed(prev: Frame | None, cur: Frame) -> float:
     return float(np.median(d)) / (cur.time - prev.time)
 
 
-INF_THRESHOLD_HINT = ("the calibrated claim threshold is inf: no threshold claimed a forgotten "
-                      "action rightly on the training videos; pass threshold=<value> to force "
-                      "one")
+INF_THRESHOLD_HINT = ("the claim threshold is inf, so no forgotten action is ever claimed (the "
+                      "calibration found none worth claiming on the training videos); pass "
+                      "threshold=<value> to force one")
 """Said wherever the calibrated threshold is +inf (the watcher then never reminds)."""
 
 

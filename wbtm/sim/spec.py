@@ -13,7 +13,7 @@ import yaml
 
 __all__ = ["SceneSplit", "SimSpec", "preset", "PRESETS", "validate_spec"]
 
-PRESETS = ("small", "bench", "paper")
+PRESETS = ("small", "demo", "bench", "paper")
 
 
 @dataclass(frozen=True)
