@@ -36,9 +36,9 @@ CONFIGS = {
     "chain": ("wbtm", {"sticky_chain": True}),
     "chain+temper": ("wbtm", {"sticky_chain": True, "word_temper": "clip_overlap"}),
     "all": ("wbtm", COHERENT),
-    "all, c=0.3": ("wbtm", {**COHERENT, "temporal_weight": 0.3}),
-    "all, c=3": ("wbtm", {**COHERENT, "temporal_weight": 3.0}),
-    "all, eps fixed 0.01": ("wbtm", {**COHERENT, "sample_switch": False}),
+    "all c=0.3": ("wbtm", {**COHERENT, "temporal_weight": 0.3}),
+    "all c=3": ("wbtm", {**COHERENT, "temporal_weight": 3.0}),
+    "all eps fixed 0.01": ("wbtm", {**COHERENT, "sample_switch": False}),
     "catm paper": ("catm", {}),
     "catm all": ("catm", {k: v for k, v in COHERENT.items() if k != "object_sharing"}),
 }

@@ -176,6 +176,21 @@ def test_detect_hand_worked():
     assert d["reference_box"] == [2.0, 2.0, 3.0, 3.0] and d["threshold"] is None  # -inf -> None
 
 
+def test_detect_top_topics_are_distinct_topics_of_the_whole_ranking():
+    # K = 5, topic 4 missing and retrievable but ranked fifth: outside the three tuples
+    # forget_score looks at (all topic 3), inside the three distinct topics the ranking names.
+    bank = make_bank()
+    bank = SegmentBank([*bank.segments, BankSegment("t6", 4, 0, 0, 5, None)],
+                       {**{s.video: bank.features(s) for s in bank.segments},
+                        "t6": five([0, 0, 7, 0, 0])})
+    est = ScriptedEstimator(5, [*CANDIDATES, Candidate(4, 0, 0, -10.0)])
+    det = paper_detect(make_doc(), make_assignment(), est, bank, exclude_video="query",
+                       frame_rule="start")
+    assert det.missing_topics == (3, 4)
+    assert det.top_topics == (3, 4)
+    assert (det.action_topic, det.video) == (3, "t2") and det.score == pytest.approx(7.5)
+
+
 def test_detect_skips_topics_without_training_segments():
     # K = 5: topic 4 is missing from the query too, but no training segment has it. Its three
     # tuples rank first; were they kept they would fill the top three and nothing could be

@@ -39,6 +39,8 @@ from wbtm.detection.spec import DetectSpec
 from wbtm.features.corpus import Document
 from wbtm.models.base import Assignment, Estimator
 
+TOP_TOPICS = 3  # distinct action-topics of the ranking kept in a Detection (attribution: top 3)
+
 __all__ = ["Detection", "query_object_box", "detect", "apply_threshold"]
 
 @dataclass(frozen=True)
@@ -52,8 +54,8 @@ class Detection:
     threshold can be chosen afterwards (:func:`apply_threshold`). ``score`` is the claim score
     (``DetectSpec.claim_score``: ``expectation``, how much the chosen topic is expected given
     the present ones, :func:`wbtm.detection.ranking.expectation`, or ``forget_score``);
-    ``missing_topics`` and ``top_topics`` (the action-topics of the ranked tuples forget_score
-    chose among, best first) say what the ranking saw.
+    ``missing_topics`` and ``top_topics`` (the first ``TOP_TOPICS`` distinct action-topics of
+    the ranking, best first) say what the ranking saw.
     ``object_box`` is filled by the caller from :func:`wbtm.detection.locate.locate_forgotten`
     (``box_source`` says how: ``"depth_change"``, ``"superpixels"``, or ``"query_box"`` when no
     colour frame was available).
@@ -210,7 +212,7 @@ def detect(
             fs = forget_score(seg_feats, before, after)
             if best is None or fs > best[0]:
                 best = (fs, c, s)
-    top_topics = tuple(dict.fromkeys(c.action_topic for c in top))
+    top_topics = tuple(dict.fromkeys(c.action_topic for c in ranked))[:TOP_TOPICS]
     if best is None:
         return Detection(document.name, False, "no_candidates", threshold=threshold,
                          missing_topics=missing, top_topics=top_topics)
