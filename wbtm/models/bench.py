@@ -1,7 +1,8 @@
 """Benchmarks of the topic-model sampler (``wbtm-bench`` calls :func:`benchmark`).
 
-Rows: seconds per full WBTM sweep (MH + z1 + z2 + moments) at Watch-n-Patch scale (458 videos
-x 880 clips, Nw = No = 500, K = P = 20); the same sweep with the naive exact time term (direct
+Rows: seconds per full default WBTM sweep (MH + z1 chain blocks + z2 + moments) at
+Watch-n-Patch scale (458 videos x 880 clips, Nw = No = 500, K = P = 20) beside the paper's sweep
+(``preset("wbtm", paper=True)``: no chain, z1 given z2); the default sweep with the naive exact time term (direct
 sum over all other clips per clip; its z1 scan is timed on the first positions and scaled to
 the video length, which is exact because every naive step costs the same) and the speed-up;
 LDA mode against tomotopy's LDA on the same word ids and K (skipped when tomotopy is not
@@ -139,8 +140,17 @@ def _benchmark(quick: bool) -> list[dict]:
     hyper, batch, gen, state = _setup("wbtm", corpus, K, P)
     t_fast = _sweep_time(hyper, batch, gen, state, reps)
     rows.append({"name": "wbtm_sweep", "value": t_fast, "unit": "s/sweep",
-                 "note": f"full WBTM sweep (MH + z1 + z2 + moments), running time term; {scale}; "
+                 "note": f"full default WBTM sweep (MH + z1 chain blocks + z2 + moments), running "
+                         f"time term; {scale}; "
                          f"CPU time (best wall {_WALL[0]:.3f} s)"})
+    ph, pb, pg, ps = _setup("wbtm", corpus, K, P, paper=True)
+    t_paper = _sweep_time(ph, pb, pg, ps, reps)
+    rows.append({"name": "wbtm_paper_sweep", "value": t_paper, "unit": "s/sweep",
+                 "note": f"the paper's WBTM sweep (model=wbtm_paper: clips drawn one by one "
+                         f"given z2, no chain); {scale}; CPU time (best wall {_WALL[0]:.3f} s)"})
+    rows.append({"name": "wbtm_coherent_vs_paper", "value": t_fast / t_paper, "unit": "x",
+                 "note": "default (coherent) sweep time / the paper's, measured in the same run"})
+    del pb, ps
     t_naive = _naive_sweep_time(hyper, batch, gen, state, naive_pos, reps)
     rows.append({"name": "wbtm_sweep_naive_time", "value": t_naive, "unit": "s/sweep",
                  "note": f"same sweep, naive O(N_d K) per clip time term (z1 scan timed on "
