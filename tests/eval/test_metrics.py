@@ -12,6 +12,7 @@ from wbtm.eval.metrics import (
     fraction_true,
     frame_accuracy,
     object_correct,
+    run_count,
     segment_accuracy,
     segment_average_precision,
     segment_iou,
@@ -140,3 +141,11 @@ def test_box_iou_and_object_correct():
 def test_fraction_true():
     assert fraction_true([True, False, True, True]) == 0.75
     assert np.isnan(fraction_true([]))
+
+
+def test_run_count():
+    assert run_count([3, 3, 1, 1, 1, 3]) == 3
+    assert run_count([]) == 0 and run_count([5]) == 1
+    # ground truth: no-action frames dropped, so an action split by a gap is one segment
+    assert run_count([0, 2, 2, 0, 2, 4, 0], drop=0) == 2
+    assert run_count([0, 0], drop=0) == 0

@@ -223,6 +223,12 @@ def test_run_protocol_writes_the_run_directory(tmp_path):
     runs = [json.loads(x) for x in (tmp_path / "runs.jsonl").read_text().splitlines()]
     assert len(runs) == 3 * 2 * 2  # + sweep
     assert {r["train_frame_acc"] for r in runs if r["method"] == "wbtm"} == {1.0}
+    # one topic: one segment per video; the truth's count from the labels themselves
+    assert {r["segments_per_video"] for r in runs if r["method"] == "hmm"} == {1.0}
+    truth = np.mean([1 + np.sum(np.diff(d.labels[d.labels > 0]) != 0)
+                     for d in make_scene(red_book_frames).test.documents])
+    assert truth > 1
+    assert all(r["true_segments_per_video"] == pytest.approx(truth) for r in runs)
     npz = np.load(tmp_path / "predictions" / "office" / "test_forgot0.npz")
     assert npz["methods"].tolist() == ["hmm", "catm", "wbtm"] and npz["seeds"].tolist() == [0, 1]
     assert npz["topic"].shape == (3, 2, 20) and npz["class"].shape == (3, 2, 20)

@@ -54,6 +54,7 @@ __all__ = [
     "Segment",
     "ClassScores",
     "clip_confidence",
+    "run_count",
     "segments",
     "segment_iou",
     "frame_accuracy",
@@ -278,6 +279,15 @@ def box_iou(a: Sequence[float], b: Sequence[float]) -> float:
 def object_correct(truth_box: Sequence[float], box: Sequence[float] | None) -> bool:
     """FO-Acc outcome: a box was returned and its IoU with ``truth_box`` is > 0.4."""
     return box is not None and box_iou(truth_box, box) > BOX_IOU
+
+
+def run_count(sequence: Sequence[int] | np.ndarray, drop: int | None = None) -> int:
+    """Number of runs of equal values in a 1-D sequence: the segments of a topic sequence, or,
+    with ``drop=0`` (the no-action frames removed first), the ground-truth action segments."""
+    x = np.asarray(sequence).ravel()
+    if drop is not None:
+        x = x[x != drop]
+    return int(x.size > 0) + int(np.count_nonzero(np.diff(x)))
 
 
 def fraction_true(outcomes: Sequence[bool]) -> float:

@@ -36,7 +36,9 @@ directory:
 ``runs.jsonl``
     one line per run: method, scene, seed, n_action_topics (null: the method's default),
     metrics, ``train_frame_acc`` (Frame-Acc of the training split under its own mapping: the
-    figure to choose settings on), threshold, mapping, seconds to fit and to evaluate.
+    figure to choose settings on), threshold, calibration and its ``labelled_check``, mapping,
+    ``segments_per_video`` (runs of the predicted frame topics, mean over test videos) beside
+    ``true_segments_per_video`` (runs of the action labels), seconds to fit and to evaluate.
 ``detections.jsonl``
     one line per (method, seed, test video) at the default K: the
     :class:`~wbtm.detection.detect.Detection` fields plus ``method``, ``seed``, ``scene``,
@@ -95,6 +97,7 @@ from wbtm.eval.metrics import (
     frame_accuracy,
     object_correct,
     segment_accuracy,
+    run_count,
     segment_average_precision,
 )
 from wbtm.eval.report import (
@@ -514,12 +517,18 @@ def run_protocol(
                "metrics": res.metrics, "train_frame_acc": res.train_frame_acc,
                "threshold": res.threshold, "calibration": res.calibration.to_dict(),
                "labelled_check": res.labelled_check, "topic_classes": res.topic_classes,
+               "segments_per_video": float(np.mean([run_count(t) for t, _, _ in
+                                                    res.predictions.values()])),
+               "true_segments_per_video": float(np.mean([run_count(d.labels, drop=0) for d in
+                                                         scene.test.documents])),
                "fit_s": t1 - t0, "eval_s": t2 - t1}
         if log is not None:
             shown = ", ".join(f"{k} {'-' if v is None else f'{100 * v:.1f}'}"
                               for k, v in res.metrics.items())
-            log(f"{scene.name} {method} seed {seed} K {res.n_action_topics}: {shown} "
-                f"(fit {t1 - t0:.1f} s, eval {t2 - t1:.1f} s)")
+            log(f"{scene.name} {method} seed {seed} K {res.n_action_topics}: {shown}, "
+                f"segments per video {rec['segments_per_video']:.1f} (true "
+                f"{rec['true_segments_per_video']:.1f}) (fit {t1 - t0:.1f} s, eval "
+                f"{t2 - t1:.1f} s)")
         if out is not None:
             with open(out / "runs.jsonl", "a") as fh:
                 fh.write(json.dumps(to_jsonable(rec)) + "\n")
