@@ -1,6 +1,7 @@
-"""``wbtm-eval`` end to end on a skeleton-only dataset: no colour or depth frames, so no object
-words; CaTM, LDA and HMM run and report ``fo_acc`` as null, WBTM (which needs objects) is
-skipped with a log line instead of failing the run."""
+"""``wbtm-eval`` end to end on a skeleton-only dataset whose training split has no forgotten
+action (nothing to calibrate on but the pseudo-forgotten queries): no colour or depth frames, so
+no object words; CaTM, LDA and HMM run, calibrate without labels and report FA-Acc, with
+``fo_acc`` null; WBTM (which needs objects) is skipped with a log line instead of failing."""
 
 from __future__ import annotations
 
@@ -19,7 +20,7 @@ def test_skeleton_only_dataset(tmp_path):
         pytest.skip(f"{exe} not installed (pip install -e .)")
     run = tmp_path / "run"
     cmd = [str(exe),
-           "sim.splits=[{scene:office,train_full:2,train_forgotten:2,test_full:1,"
+           "sim.splits=[{scene:office,train_full:4,train_forgotten:0,test_full:1,"
            "test_forgotten:1}]", "sim.duration_scale=0.12", "sim.max_actions=3",
            "sim.render=false", "sim.n_jobs=1", "sim.progress=false",
            "features.n_human_words=16", "features.kmeans_iters=10",
@@ -38,6 +39,11 @@ def test_skeleton_only_dataset(tmp_path):
         assert r["fo_acc"] is None and r["std"]["fo_acc"] is None, method
         assert 0.0 <= r["frame_acc"] <= 1.0 and 0.0 <= r["fa_acc"] <= 1.0, method
         assert r["seeds"] == 1
+    runs = [json.loads(line) for line in (run / "runs.jsonl").read_text().splitlines()]
+    assert {r["method"] for r in runs} == {"catm", "hmm", "lda"}
+    for r in runs:  # no labelled forgotten training video: pseudo calibration, nothing to check
+        assert r["calibration"]["rule"] == "pseudo" and r["labelled_check"] is None, r
+        assert r["calibration"]["n_negative"] == 4, r
     detections = [json.loads(line) for line in (run / "detections.jsonl").read_text().splitlines()]
     assert {d["method"] for d in detections} == {"catm", "hmm", "lda"}
     assert all(d["object_box"] is None and d["fo_correct"] is None for d in detections)
