@@ -96,8 +96,8 @@ from wbtm.eval.metrics import (
     fraction_true,
     frame_accuracy,
     object_correct,
-    segment_accuracy,
     run_count,
+    segment_accuracy,
     segment_average_precision,
 )
 from wbtm.eval.report import (

@@ -2,9 +2,10 @@
 
 Rows: seconds per full default WBTM sweep (MH + z1 chain blocks + z2 + moments) at
 Watch-n-Patch scale (458 videos x 880 clips, Nw = No = 500, K = P = 20) beside the paper's sweep
-(``preset("wbtm", paper=True)``: no chain, z1 given z2); the default sweep with the naive exact time term (direct
-sum over all other clips per clip; its z1 scan is timed on the first positions and scaled to
-the video length, which is exact because every naive step costs the same) and the speed-up;
+(``preset("wbtm", paper=True)``: no chain, z1 given z2); the default sweep with the naive
+exact time term (direct sum over all other clips per clip; its z1 scan is timed on the first
+positions and scaled to the video length, which is exact because every naive step costs the
+same) and the speed-up;
 LDA mode against tomotopy's LDA on the same word ids and K (skipped when tomotopy is not
 installed); and sweep time against clips per video (200, 400, 880, 1760).
 
@@ -141,8 +142,7 @@ def _benchmark(quick: bool) -> list[dict]:
     t_fast = _sweep_time(hyper, batch, gen, state, reps)
     rows.append({"name": "wbtm_sweep", "value": t_fast, "unit": "s/sweep",
                  "note": f"full default WBTM sweep (MH + z1 chain blocks + z2 + moments), running "
-                         f"time term; {scale}; "
-                         f"CPU time (best wall {_WALL[0]:.3f} s)"})
+                         f"time term; {scale}; CPU time (best wall {_WALL[0]:.3f} s)"})
     ph, pb, pg, ps = _setup("wbtm", corpus, K, P, paper=True)
     t_paper = _sweep_time(ph, pb, pg, ps, reps)
     rows.append({"name": "wbtm_paper_sweep", "value": t_paper, "unit": "s/sweep",
