@@ -164,12 +164,13 @@ def _benchmark(quick: bool) -> list[dict]:
     lh, lb, lg, ls = _setup("lda", h_corpus, K, P, use_objects=False)
     t_lda = _sweep_time(lh, lb, lg, ls, reps + 2)
     rows.append({"name": "lda_sweep", "value": t_lda, "unit": "s/sweep",
-                 "note": f"LDA mode (human words only, explicit pi and phi draws); {V} x {C} "
-                         f"tokens, K={K}; CPU time (best wall {_WALL[0]:.3f} s)"})
-    lh32 = type(lh)(**{**lh.__dict__, "draw_dtype": "float32"})
-    t_lda32 = _sweep_time(lh32, lb, lg, ls, reps + 2)
-    rows.append({"name": "lda_sweep_float32", "value": t_lda32, "unit": "s/sweep",
-                 "note": "LDA mode with draw_dtype=float32 (same sampler, single-precision "
+                 "note": f"LDA mode (human words only, explicit pi and phi draws, the LDA "
+                         f"preset's draw_dtype={lh.draw_dtype}); {V} x {C} tokens, K={K}; CPU "
+                         f"time (best wall {_WALL[0]:.3f} s)"})
+    lh64 = type(lh)(**{**lh.__dict__, "draw_dtype": "float64"})
+    t_lda64 = _sweep_time(lh64, lb, lg, ls, reps + 2)
+    rows.append({"name": "lda_sweep_float64", "value": t_lda64, "unit": "s/sweep",
+                 "note": "LDA mode with draw_dtype=float64 (same sampler, double-precision "
                          "probabilities)"})
     t_tp = _tomotopy_sweep_time(h_corpus, K, 5 if quick else 10)
     if t_tp is not None:
@@ -178,8 +179,6 @@ def _benchmark(quick: bool) -> list[dict]:
                              f"time (best wall {_WALL[0] / (5 if quick else 10):.4f} s)"})
         rows.append({"name": "lda_vs_tomotopy", "value": t_lda / t_tp, "unit": "x",
                      "note": "wbtm LDA-mode sweep time / tomotopy sweep time (lower is better)"})
-        rows.append({"name": "lda_float32_vs_tomotopy", "value": t_lda32 / t_tp, "unit": "x",
-                     "note": "the same with draw_dtype=float32"})
     del lb, ls
     # scaling with clips per video
     times = []
