@@ -26,21 +26,21 @@ from pathlib import Path
 import numpy as np
 import torch
 
-COHERENT = dict(sticky_chain=True, z1_objects="marginal", word_temper="clip_overlap",
-                object_sharing=20.0)
+# (method, paper, overrides): the single changes on top of the paper's model; "all" is the
+# default preset (every temporal-coherence switch on, docs/design.md)
 CONFIGS = {
-    "paper": ("wbtm", {}),
-    "marginal": ("wbtm", {"z1_objects": "marginal"}),
-    "temper": ("wbtm", {"word_temper": "clip_overlap"}),
-    "sharing": ("wbtm", {"object_sharing": 20.0}),
-    "chain": ("wbtm", {"sticky_chain": True}),
-    "chain+temper": ("wbtm", {"sticky_chain": True, "word_temper": "clip_overlap"}),
-    "all": ("wbtm", COHERENT),
-    "all c=0.3": ("wbtm", {**COHERENT, "temporal_weight": 0.3}),
-    "all c=3": ("wbtm", {**COHERENT, "temporal_weight": 3.0}),
-    "all eps fixed 0.01": ("wbtm", {**COHERENT, "sample_switch": False}),
-    "catm paper": ("catm", {}),
-    "catm all": ("catm", {k: v for k, v in COHERENT.items() if k != "object_sharing"}),
+    "paper": ("wbtm", True, {}),
+    "marginal": ("wbtm", True, {"z1_objects": "marginal"}),
+    "temper": ("wbtm", True, {"word_temper": "clip_overlap"}),
+    "sharing": ("wbtm", True, {"object_sharing": 20.0}),
+    "chain": ("wbtm", True, {"sticky_chain": True}),
+    "chain+temper": ("wbtm", True, {"sticky_chain": True, "word_temper": "clip_overlap"}),
+    "all": ("wbtm", False, {}),
+    "all c=0.3": ("wbtm", False, {"temporal_weight": 0.3}),
+    "all c=3": ("wbtm", False, {"temporal_weight": 3.0}),
+    "all eps fixed 0.01": ("wbtm", False, {"sample_switch": False}),
+    "catm paper": ("catm", True, {}),
+    "catm all": ("catm", False, {}),
 }
 
 
@@ -120,9 +120,9 @@ def main() -> None:
     for scene in scenes:
         train = training_split(dataset, scene, cache)
         for name in configs:
-            method, overrides = CONFIGS[name]
+            method, paper, overrides = CONFIGS[name]
             for seed in map(int, args.seeds.split(",")):
-                spec = preset(method, paper=True, **overrides)
+                spec = preset(method, paper=paper, **overrides)
                 corpus = train if spec.use_objects else replace(train, n_object_words=0)
                 model = TopicModel(spec, TrainSpec(n_sweeps=args.sweeps,
                                                    burn_in=args.sweeps // 2, seed=seed))

@@ -21,7 +21,7 @@ mh_rw_scale: 0.5
 forgotten_word_term: pair_mass
 draw_dtype: float64
 time_term: running
-# temporal coherence (docs/design.md, *Temporal coherence*); model=wbtm_paper turns it off
+# temporal coherence (docs/design.md, *Temporal coherence*); model=catm_paper turns it off
 sticky_chain: true                  # a sticky action-topic chain per video, sampled in blocks
 switch_prob: 0.01                   # eps, the chain's switch probability: its starting value
 sample_switch: true                 # eps sampled from its Beta conditional every sweep

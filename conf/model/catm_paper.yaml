@@ -1,4 +1,4 @@
-# The paper's CaTM: every clip draws its action-topic on its own, z1 given z2 (WBTM),
+# The paper's CaTM: every clip draws its action-topic on its own (no object words),
 # untempered words, no object sharing. model=catm is the default, with temporal coherence
 # (docs/design.md, *Temporal coherence*). Schema: wbtm.models.spec.TopicModelSpec (1:1).
 name: catm
