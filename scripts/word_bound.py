@@ -27,6 +27,59 @@ from pathlib import Path
 PSEUDO_COUNT = 0.1  # added to every count of the supervised tables
 
 
+def bounds(docs, n_human_words: int, n_object_words: int) -> dict[str, float]:
+    """Frame-Acc (0-1) of the three supervised decoders of the module docstring over labelled
+    documents (``Document.labels`` per frame), each decoded with counts from the others."""
+    import numpy as np
+    import torch
+
+    from wbtm.eval.metrics import frame_accuracy
+    from wbtm.features.corpus import MISSING_WORD
+    from wbtm.features.frames import frame_predictions
+    from wbtm.inference.forward_backward import viterbi
+
+    def log_rows(counts):
+        c = counts + PSEUDO_COUNT
+        return np.log(c / c.sum(-1, keepdims=True))
+
+    n_cls = 1 + max(int(np.max(d.labels)) for d in docs)
+    n_ow = n_object_words + 1  # the last symbol: no object word
+    clips = []
+    for d in docs:
+        fr = np.asarray(d.frame_ranges)
+        y = np.asarray(d.labels, dtype=np.int64)[(fr[:, 0] + fr[:, 1] - 1) // 2]
+        ow = (np.full(len(y), MISSING_WORD) if d.object_words is None
+              else np.asarray(d.object_words))
+        clips.append((np.asarray(d.human_words), np.where(ow == MISSING_WORD, n_ow - 1, ow), y))
+    decoded: dict[str, list] = {"word": [], "hmm": [], "hmm+objects": []}
+    for i in range(len(docs)):
+        hw_c = np.zeros((n_cls, n_human_words))
+        ow_c = np.zeros((n_cls, n_ow))
+        tr_c = np.zeros((n_cls, n_cls))
+        st_c = np.zeros(n_cls)
+        for j, (hw, ow, y) in enumerate(clips):
+            if j != i:
+                np.add.at(hw_c, (y, hw), 1)
+                np.add.at(ow_c, (y, ow), 1)
+                np.add.at(tr_c, (y[:-1], y[1:]), 1)
+                st_c[y[0]] += 1
+        hw, ow, _ = clips[i]
+        decoded["word"].append(hw_c.argmax(0)[hw])
+        log_hw, log_ow = log_rows(hw_c).T[hw], log_rows(ow_c).T[ow]
+        start = torch.from_numpy(log_rows(st_c))
+        trans = torch.from_numpy(log_rows(tr_c))
+        for key, obs in (("hmm", log_hw), ("hmm+objects", log_hw + log_ow)):
+            path, _ = viterbi(start, trans, torch.from_numpy(obs)[None], torch.tensor([len(hw)]))
+            decoded[key].append(path[0].numpy())
+    labels = [np.asarray(d.labels, dtype=np.int64) for d in docs]
+    out = {}
+    for key, per_video in decoded.items():
+        frames = [frame_predictions(z, d.frame_ranges, d.num_frames)[0]
+                  for z, d in zip(per_video, docs, strict=True)]
+        out[key] = frame_accuracy(labels, frames).mean
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("dataset")
@@ -34,21 +87,10 @@ def main() -> None:
     ap.add_argument("--cache", default="")
     args = ap.parse_args()
 
-    import numpy as np
-    import torch
-
     from wbtm.cli.features import cache_path
     from wbtm.data import open_dataset
-    from wbtm.eval.metrics import frame_accuracy
-    from wbtm.features.corpus import MISSING_WORD
-    from wbtm.features.frames import frame_predictions
     from wbtm.features.pipeline import build_corpus
     from wbtm.features.spec import FeaturesSpec
-    from wbtm.inference.forward_backward import viterbi
-
-    def log_rows(counts):
-        c = counts + PSEUDO_COUNT
-        return np.log(c / c.sum(-1, keepdims=True))
 
     dataset = open_dataset(Path(args.dataset))
     scenes = args.scenes.split(",") if args.scenes else sorted(dataset.scenes)
@@ -59,46 +101,9 @@ def main() -> None:
                                  progress=False)
         names = set(corpus.meta.get("train", dataset.scenes[scene].train))
         docs = [d for d in corpus.documents if d.name in names]
-        n_cls = 1 + max(int(np.max(d.labels)) for d in docs)
-        n_hw = corpus.n_human_words
-        n_ow = corpus.n_object_words + 1  # the last symbol: no object word
-        clips = []
-        for d in docs:
-            fr = np.asarray(d.frame_ranges)
-            y = np.asarray(d.labels, dtype=np.int64)[(fr[:, 0] + fr[:, 1] - 1) // 2]
-            ow = (np.full(len(y), MISSING_WORD) if d.object_words is None
-                  else np.asarray(d.object_words))
-            clips.append((np.asarray(d.human_words), np.where(ow == MISSING_WORD, n_ow - 1, ow),
-                          y))
-        decoded = {"word": [], "hmm": [], "hmm+objects": []}
-        for i in range(len(docs)):
-            hw_c = np.zeros((n_cls, n_hw))
-            ow_c = np.zeros((n_cls, n_ow))
-            tr_c = np.zeros((n_cls, n_cls))
-            st_c = np.zeros(n_cls)
-            for j, (hw, ow, y) in enumerate(clips):
-                if j != i:
-                    np.add.at(hw_c, (y, hw), 1)
-                    np.add.at(ow_c, (y, ow), 1)
-                    np.add.at(tr_c, (y[:-1], y[1:]), 1)
-                    st_c[y[0]] += 1
-            hw, ow, _ = clips[i]
-            decoded["word"].append(hw_c.argmax(0)[hw])
-            log_hw, log_ow = log_rows(hw_c).T[hw], log_rows(ow_c).T[ow]
-            start = torch.from_numpy(log_rows(st_c))
-            trans = torch.from_numpy(log_rows(tr_c))
-            for key, obs in (("hmm", log_hw), ("hmm+objects", log_hw + log_ow)):
-                path, _ = viterbi(start, trans, torch.from_numpy(obs)[None],
-                                  torch.tensor([len(hw)]))
-                decoded[key].append(path[0].numpy())
-        labels = [np.asarray(d.labels, dtype=np.int64) for d in docs]
-        acc = {}
-        for key, per_video in decoded.items():
-            frames = [frame_predictions(z, d.frame_ranges, d.num_frames)[0]
-                      for z, d in zip(per_video, docs, strict=True)]
-            acc[key] = 100 * frame_accuracy(labels, frames).mean
-        print(f"| {scene} | {len(docs)} | {acc['word']:.1f} | {acc['hmm']:.1f} | "
-              f"{acc['hmm+objects']:.1f} |", flush=True)
+        acc = bounds(docs, corpus.n_human_words, corpus.n_object_words)
+        print(f"| {scene} | {len(docs)} | {100 * acc['word']:.1f} | {100 * acc['hmm']:.1f} | "
+              f"{100 * acc['hmm+objects']:.1f} |", flush=True)
 
 
 if __name__ == "__main__":
