@@ -45,6 +45,8 @@ CONFIGS = {
 
 
 def training_split(dataset, scene: str, cache: Path | None):
+    """The training split of a scene's corpus (features from ``cache``); also used by
+    word_bound.py and oracle_ranking.py."""
     from wbtm.features.pipeline import build_corpus
     from wbtm.features.spec import FeaturesSpec
 

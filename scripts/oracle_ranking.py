@@ -25,24 +25,20 @@ def main() -> None:
     args = ap.parse_args()
 
     import numpy as np
+    from choose_sampler import training_split
 
     from wbtm.cli.features import cache_path
     from wbtm.data import open_dataset
     from wbtm.detection import ranking
     from wbtm.detection.segments import clip_segments, label_assignment, segmentation_points
     from wbtm.eval.protocol import truth_from_annotations
-    from wbtm.features.pipeline import build_corpus
-    from wbtm.features.spec import FeaturesSpec
 
     dataset = open_dataset(Path(args.dataset))
     scenes = args.scenes.split(",") if args.scenes else sorted(dataset.scenes)
     print("| scene | presence | time weight | forgotten class ranked first |")
     print("|---|---|---|---|")
     for scene in scenes:
-        corpus, _ = build_corpus(dataset, scene, FeaturesSpec(), cache_dir=cache_path(args.cache),
-                                 progress=False)
-        names = set(corpus.meta.get("train", dataset.scenes[scene].train))
-        docs = [d for d in corpus.documents if d.name in names]
+        docs = list(training_split(dataset, scene, cache_path(args.cache)).documents)
         k = 1 + max(int(np.max(d.labels)) for d in docs)
         assigns = [label_assignment(d, k) for d in docs]
         forgotten = [truth_from_annotations(dataset.load(scene, d.name).annotations)

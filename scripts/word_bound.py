@@ -87,21 +87,19 @@ def main() -> None:
     ap.add_argument("--cache", default="")
     args = ap.parse_args()
 
+    from choose_sampler import training_split
+
     from wbtm.cli.features import cache_path
     from wbtm.data import open_dataset
-    from wbtm.features.pipeline import build_corpus
-    from wbtm.features.spec import FeaturesSpec
 
     dataset = open_dataset(Path(args.dataset))
     scenes = args.scenes.split(",") if args.scenes else sorted(dataset.scenes)
     print("| scene | training videos | word | hmm | hmm+objects |")
     print("|---|---|---|---|---|")
     for scene in scenes:
-        corpus, _ = build_corpus(dataset, scene, FeaturesSpec(), cache_dir=cache_path(args.cache),
-                                 progress=False)
-        names = set(corpus.meta.get("train", dataset.scenes[scene].train))
-        docs = [d for d in corpus.documents if d.name in names]
-        acc = bounds(docs, corpus.n_human_words, corpus.n_object_words)
+        train = training_split(dataset, scene, cache_path(args.cache))
+        docs = list(train.documents)
+        acc = bounds(docs, train.n_human_words, train.n_object_words)
         print(f"| {scene} | {len(docs)} | {100 * acc['word']:.1f} | {100 * acc['hmm']:.1f} | "
               f"{100 * acc['hmm+objects']:.1f} |", flush=True)
 
