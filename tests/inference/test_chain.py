@@ -65,8 +65,12 @@ def test_forward_normaliser_and_filter_match_brute_force(eps):
     log_emit, log_pi = _random_chain_problem(rng, V, C, K)
     lengths = torch.tensor([5, 3, 1])
     mask = torch.arange(C)[None] < lengths[:, None]
-    alpha, log_z = chain.forward(log_emit, log_pi, torch.tensor(eps, dtype=torch.float64), mask)
-    la = alpha.log()
+    garbage = log_emit.clone()                     # padding emissions must not matter
+    garbage[1, 3:], garbage[2, 1:] = float("nan"), -float("inf")
+    alpha, log_z = chain.forward(garbage.transpose(0, 1).contiguous(), log_pi,
+                                 torch.tensor(eps, dtype=torch.float64), mask.T)
+    assert alpha.shape == (C, V, K)
+    la = alpha.transpose(0, 1).log()
     for v in range(V):
         L = int(lengths[v])
         total, last = [], np.zeros(K)
@@ -77,7 +81,7 @@ def test_forward_normaliser_and_filter_match_brute_force(eps):
             last[z[-1]] += math.exp(lp)
         assert float(log_z[v]) == pytest.approx(np.logaddexp.reduce(total), abs=1e-10)
         np.testing.assert_allclose(la[v, L - 1].exp().numpy(), last / last.sum(), atol=1e-10)
-        np.testing.assert_allclose(la[v, C - 1].numpy(), la[v, L - 1].numpy())  # padding
+        np.testing.assert_allclose(la[v, L:].exp().sum(-1).numpy(), 1.0)  # padding: finite
     if eps == 1.0:  # independent clips: each filter row is the clip's own conditional
         ind = torch.log_softmax(log_emit + log_pi[:, None], -1)
         np.testing.assert_allclose(la[0].numpy(), ind[0].numpy(), atol=1e-12)
@@ -89,13 +93,15 @@ def test_forward_falls_back_to_log_space_when_the_scaled_filter_underflows(monke
     calls = []
     log_forward = chain._forward_log
     monkeypatch.setattr(chain, "_forward_log",
-                        lambda e, *a: calls.append(e.shape[0]) or log_forward(e, *a))
+                        lambda e, *a: calls.append(e.shape[1]) or log_forward(e, *a))
     log_pi = torch.tensor([[0.0, -700.0], [math.log(0.5), math.log(0.5)]], dtype=torch.float64)
     log_emit = torch.tensor([[[0.0, -900.0], [-1000.0, 0.0], [-5.0, 0.0]]] * 2,
                             dtype=torch.float64)
     mask = torch.ones(2, 3, dtype=torch.bool)
     eps = 0.01
-    alpha, log_z = chain.forward(log_emit, log_pi, torch.tensor(eps, dtype=torch.float64), mask)
+    alpha, log_z = chain.forward(log_emit.transpose(0, 1), log_pi,
+                                 torch.tensor(eps, dtype=torch.float64), mask.T)
+    alpha = alpha.transpose(0, 1)
     for v in range(2):
         lps, last = [], np.full(2, -np.inf)
         for z in itertools.product(range(2), repeat=3):
@@ -135,14 +141,15 @@ def test_backward_sampling_matches_enumerated_posterior(wrong):
     pi = log_pi.expand(V, K).clone()
     mask = torch.arange(4)[None] < L[:, None]
     e = torch.tensor(eps, dtype=torch.float64)
-    alpha, _ = chain.forward(emit, pi, e, mask)
+    alpha, _ = chain.forward(emit.transpose(0, 1), pi, e, mask.T)
     g = torch.Generator().manual_seed(2)
     u = torch.rand(V, 4, 2, dtype=torch.float64, generator=g)
     if wrong:  # sampling each clip from its filter alone ignores the chain's coupling
-        z = chain.backward_sample(alpha, pi, torch.tensor(1.0, dtype=torch.float64), L, u)
+        z = chain.backward_sample(alpha, pi, torch.tensor(1.0, dtype=torch.float64), L,
+                                  u.transpose(0, 1))
     else:
-        z = chain.backward_sample(alpha, pi, e, L, u)
-    z = z.numpy()
+        z = chain.backward_sample(alpha, pi, e, L, u.transpose(0, 1))
+    z = z.T.numpy()
     for length, rows in ((4, z[0::2]), (2, z[1::2])):
         keys, probs = _enumerated(log_emit[0], log_pi[0], eps, length)
         assert np.all(rows[:, length:] == 0)

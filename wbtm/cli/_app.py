@@ -1,7 +1,8 @@
 """What every wbtm Hydra app shares, in one place: the shipped config tree, schema registration,
 the job name, ``--help`` text and logging set-up, checking the chosen config-group options, the
-run directory, ``summary.json``, and turning the errors a user can cause into one line on stderr
-and exit status 2 (never a traceback).
+run directory, ``summary.json``, the process's malloc setting (:mod:`wbtm._malloc`), and
+turning the errors a user can cause into one line on stderr and exit status 2 (never a
+traceback).
 
 An app is ``@hydra_app(name, Schema, HELP)`` on ``body(cfg) -> exit status``; its primary config
 ``conf/<name>.yaml`` lists ``<name>_schema`` and ``<name>_app`` (stored here) first in its
@@ -131,7 +132,8 @@ def hydra_app(name: str, schema: type, help: str
     primary config ``conf/<name>.yaml`` lists it first in its defaults and unknown top-level keys
     fail at composition; ``<name>_app`` (listed next) holds the shared ``hydra`` settings.
     ``help`` starts the app's ``--help``: what it does, the options that matter, an example.
-    Before ``body`` runs, every chosen config-group option is checked; a user error (see
+    Before ``body`` runs, glibc is told to keep freed memory (:mod:`wbtm._malloc`) and every
+    chosen config-group option is checked; a user error (see
     :func:`user_errors`) ends the run with one line and exit status 2, recorded in
     ``summary.json``.
     """
@@ -140,6 +142,8 @@ def hydra_app(name: str, schema: type, help: str
         import hydra
         from hydra.core.config_store import ConfigStore
         from omegaconf import OmegaConf
+
+        from wbtm._malloc import keep_freed_memory
 
         store = ConfigStore.instance()
         store.store(name=f"{name}_schema", node=schema)
@@ -150,6 +154,7 @@ def hydra_app(name: str, schema: type, help: str
 
         @hydra.main(version_base="1.3", config_path=CONFIG_PATH, config_name=name)
         def main(cfg: Any) -> Any:
+            keep_freed_memory()
             try:
                 _check_choices()
                 status = body(cfg)

@@ -18,7 +18,8 @@ Pure tensor functions with explicit generators; no config, no logging, no I/O. T
 the scaled forward algorithm (each clip's emissions divided by their maximum and the filter
 renormalised, which is exact); a video whose normaliser would underflow is filtered again in log
 space, so no video length or emission range underflows.
-Shapes: V videos, C clips (padded), K action-topics.
+Shapes: V videos, C clips (padded), K action-topics; the filter and the sampler are time-major
+((C, V, K): each step reads and writes contiguous memory), the switch statistics video-major.
 """
 
 from __future__ import annotations
@@ -31,7 +32,7 @@ __all__ = ["forward", "backward_sample", "transition_counts", "fresh_counts",
 
 def forward(log_emit: torch.Tensor, log_pi: torch.Tensor, eps: torch.Tensor,
             mask: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-    """Forward filtering of every video at once.
+    """Forward filtering of every video at once, time-major.
 
     Each step is computed in probability space, the emissions of a clip scaled by their maximum
     and the filter renormalised (exact: the scale factors only add to ``log_z``); a video whose
@@ -39,48 +40,45 @@ def forward(log_emit: torch.Tensor, log_pi: torch.Tensor, eps: torch.Tensor,
 
     Parameters
     ----------
-    log_emit : (V, C, K)
-        Emission log-likelihood of each clip under each topic (any additive constant per clip).
+    log_emit : (C, V, K)
+        Emission log-likelihood of each clip under each topic (any additive constant per clip);
+        time-major, so that every step reads and writes contiguous memory.
     log_pi : (V, K)
         log pi_d.
     eps : scalar tensor in (0, 1]
         Switch probability (1: clips independent given pi_d).
-    mask : (V, C) bool
+    mask : (C, V) bool
         Real clips (each video's clips first, padding after).
 
     Returns
     -------
-    alpha : (V, C, K)
-        p(z_n = k | emissions of clips 0..n), normalised per clip (padding repeats the last real
-        clip's row).
+    alpha : (C, V, K)
+        p(z_n = k | emissions of clips 0..n), normalised per clip. Past a video's end the rows
+        are the chain's predictions without emissions (finite, not used by the sampler).
     log_z : (V,)
         log of the emissions' marginal likelihood sum_z p(z | pi, eps) prod_n emit_n(z_n).
     """
-    V, C, K = log_emit.shape
+    C, V, K = log_emit.shape
     dt = log_emit.dtype
-    top = log_emit.amax(-1, keepdim=True)
-    emit = torch.exp(log_emit - top)                                    # (V, C, K), max 1
+    top = log_emit.amax(-1, keepdim=True).masked_fill_(~mask[..., None], 0.0)
+    alpha = (log_emit - top).contiguous().masked_fill_(~mask[..., None], 0.0).exp_()  # max 1
     e = eps.to(dt)
-    fresh = e * log_pi.exp()                                           # eps pi (V, K)
+    pi = log_pi.exp()
+    fresh = e * pi                                                     # eps pi (V, K)
     stay = 1.0 - e
-    alpha = torch.empty_like(emit)
-    norm = torch.ones(V, C, dtype=dt, device=emit.device)
-    prev = log_pi.exp()
-    for n in range(C):
-        a = emit[:, n] * (prev if n == 0 else torch.addcmul(fresh, prev, stay))
-        c = a.sum(-1, keepdim=True)
-        a = a / c
-        if n:
-            m = mask[:, n, None]
-            a = torch.where(m, a, prev)
-        alpha[:, n] = a
-        norm[:, n] = c.squeeze(-1)
-        prev = a
-    log_z = ((torch.log(norm) + top.squeeze(-1)) * mask).sum(-1)
-    bad = ~(norm > torch.finfo(dt).tiny * 1e20).all(-1)
+    norm = torch.empty(C, V, 1, dtype=dt, device=alpha.device)
+    pred = torch.empty(V, K, dtype=dt, device=alpha.device)
+    for n in range(C):  # alpha[n] holds the emissions until it is overwritten by the filter
+        a = alpha[n]
+        a.mul_(pi if n == 0 else torch.addcmul(fresh, alpha[n - 1], stay, out=pred))
+        torch.sum(a, -1, keepdim=True, out=norm[n])
+        a.div_(norm[n])
+    norm = norm.squeeze(-1)
+    log_z = ((torch.log(norm) + top.squeeze(-1)) * mask).sum(0)
+    bad = ~((norm > torch.finfo(dt).tiny * 1e20) | ~mask).all(0)
     if bool(bad.any()):
-        la, lz = _forward_log(log_emit[bad], log_pi[bad], e, mask[bad])
-        alpha[bad], log_z[bad] = la.exp(), lz
+        la, lz = _forward_log(log_emit[:, bad], log_pi[bad], e, mask[:, bad])
+        alpha[:, bad], log_z[bad] = la.exp(), lz
     return alpha, log_z
 
 
@@ -88,17 +86,15 @@ def _forward_log(log_emit, log_pi, eps, mask):
     """The same filter in log space (the underflow fallback of :func:`forward`)."""
     log_eps, log_stay = torch.log(eps), torch.log1p(-eps)
     out = torch.empty_like(log_emit)
-    log_z = torch.zeros(log_emit.shape[0], dtype=log_emit.dtype, device=log_emit.device)
+    log_z = torch.zeros(log_emit.shape[1], dtype=log_emit.dtype, device=log_emit.device)
     prev = log_pi
-    for n in range(log_emit.shape[1]):
+    for n in range(log_emit.shape[0]):
         pred = log_pi if n == 0 else torch.logaddexp(prev + log_stay, log_pi + log_eps)
-        a = log_emit[:, n] + pred
+        a = torch.where(mask[n, :, None], log_emit[n], 0.0) + pred
         c = torch.logsumexp(a, -1, keepdim=True)
         a = a - c
-        if n:
-            a = torch.where(mask[:, n, None], a, prev)
-        out[:, n] = a
-        log_z += torch.where(mask[:, n], c.squeeze(-1), torch.zeros_like(log_z))
+        out[n] = a
+        log_z += torch.where(mask[n], c.squeeze(-1), torch.zeros_like(log_z))
         prev = a
     return out, log_z
 
@@ -114,34 +110,40 @@ def backward_sample(alpha: torch.Tensor, log_pi: torch.Tensor, eps: torch.Tensor
 
     Parameters
     ----------
-    alpha : (V, C, K) from :func:`forward`.
+    alpha : (C, V, K) from :func:`forward`.
     log_pi : (V, K)
     eps : scalar tensor
     n_clips : (V,) int64, each video's length L (>= 1).
-    u : (V, C, 2) uniforms, two per clip.
+    u : (C, V, 2) uniforms, two per clip (any strides).
 
     Returns
     -------
-    (V, C) int64, 0 in padding.
+    (C, V) int64, 0 in padding.
     """
-    V, C, K = alpha.shape
+    C, V, K = alpha.shape
     dt = alpha.dtype
     e = eps.to(dt)
     cum = torch.cumsum(alpha, -1)
-    fresh = torch.searchsorted(cum, (u[..., 0].to(dt) * cum[..., -1]).unsqueeze(-1),
-                               right=True).squeeze(-1).clamp_max(K - 1)   # (V, C)
-    pi = log_pi.exp()
-    z = torch.zeros(V, C, dtype=torch.int64, device=alpha.device)
-    nxt = fresh.gather(1, (n_clips - 1).clamp_min(0)[:, None]).squeeze(1)
-    ar = torch.arange(V, device=alpha.device)
+    fresh = torch.searchsorted(cum, (u[..., 0].to(dt) * cum[..., -1]).contiguous()[..., None],
+                               right=True).squeeze(-1).clamp_max(K - 1)   # (C, V)
+    del cum
+    flat = alpha.reshape(C, V * K)
+    row = torch.arange(V, device=alpha.device) * K
+    eps_pi = (e * log_pi.exp()).view(-1)
+    pos = torch.arange(C, device=alpha.device)[:, None]
+    inside = pos < (n_clips - 1)[None]                                 # a later clip exists
+    real = pos < n_clips[None]
+    z = torch.empty(C, V, dtype=torch.int64, device=alpha.device)
+    nxt = fresh.gather(0, (n_clips - 1).clamp_min(0)[None]).squeeze(0)
+    stay = 1.0 - e
     for n in range(C - 1, -1, -1):
-        a_j = alpha[ar, n, nxt]
-        keep = u[:, n, 1] * ((1.0 - e) * a_j + e * pi[ar, nxt]) < (1.0 - e) * a_j
-        zn = torch.where(keep & (n < n_clips - 1), nxt, fresh[:, n])
-        zn = torch.where(n < n_clips, zn, torch.zeros_like(zn))
-        z[:, n] = zn
-        nxt = torch.where(n < n_clips, zn, nxt)
-    return z
+        j = row + nxt
+        a_j = flat[n].take(j) * stay
+        keep = (u[n, :, 1] * (a_j + eps_pi.take(j)) < a_j) & inside[n]
+        zn = torch.where(keep, nxt, fresh[n])
+        z[n] = zn
+        nxt = torch.where(real[n], zn, nxt)
+    return z.masked_fill_(~real, 0)
 
 
 def transition_counts(z: torch.Tensor, mask: torch.Tensor, n_topics: int

@@ -60,45 +60,59 @@ class SweepInfo:
 
 
 def _word_table(hyper: Hyper, state: SamplerState) -> torch.Tensor:
-    """(Nw [+ P No] + 1, K): rows log phi1[:, w], log phi12[:, p, o] and a zero row."""
-    K = hyper.n_action_topics
-    parts = [state.log_phi1.T]
-    if hyper.use_objects and state.log_phi12 is not None and not _marginal(hyper):
-        parts.append(state.log_phi12.permute(1, 2, 0).reshape(-1, K))
-    parts.append(torch.zeros(1, K, dtype=state.log_phi1.dtype, device=state.log_phi1.device))
-    table = torch.cat(parts)
-    return table if hyper.word_weight == 1.0 else table * hyper.word_weight
+    """The rows :func:`_word_index` points at, (K columns): tau log phi1[:, w] (Nw rows); then
+    tau log phi12[:, p, o] (P No rows, ``"conditional"``) or each video's marginal object factor
+    (V No rows, ``"marginal"``, :func:`_object_marginal_into`); then a zero row."""
+    K, tau = hyper.n_action_topics, hyper.word_weight
+    lp1 = state.log_phi1.T
+    objects = hyper.use_objects and state.log_phi12 is not None
+    if objects and _marginal(hyper):  # written in place: the V No rows are the big part
+        V, No, Nw = state.log_pi2.shape[0], hyper.n_object_words, lp1.shape[0]
+        table = torch.empty(Nw + V * No + 1, K, dtype=lp1.dtype, device=lp1.device)
+        torch.mul(lp1, tau, out=table[:Nw])
+        _object_marginal_into(hyper, state, table[Nw:-1].view(V, No, K))
+        table[-1] = 0.0
+        return table
+    parts = [lp1 if tau == 1.0 else lp1 * tau]
+    if objects:
+        lp = state.log_phi12.permute(1, 2, 0).reshape(-1, K)
+        parts.append(lp if tau == 1.0 else lp * tau)
+    parts.append(torch.zeros(1, K, dtype=lp1.dtype, device=lp1.device))
+    return torch.cat(parts)
 
 
 def _marginal(hyper: Hyper) -> bool:
     return hyper.use_objects and hyper.z1_objects == "marginal"
 
 
-def object_marginal(hyper: Hyper, state: SamplerState) -> torch.Tensor:
-    """(V, K, No): log sum_p pi2_dp phi12[k, p, o]^tau, the object-word factor of the
-    action-topic update with the object-topic summed out."""
+def _object_marginal_into(hyper: Hyper, state: SamplerState, out: torch.Tensor) -> torch.Tensor:
+    """``out`` (V, No, K) := log sum_p pi2_dp phi12[k, p, o]^tau, the object-word factor of the
+    action-topic update with the object-topic summed out: one matrix product of the phi12
+    scaled by each (k, o)'s largest over p, then log in place."""
+    K, P, No = state.log_phi12.shape
+    V = out.shape[0]
     lp = state.log_phi12 * hyper.word_weight                            # (K, P, No)
     top = lp.amax(1, keepdim=True)
-    mix = torch.einsum("vp,kpo->vko", state.log_pi2.exp(), torch.exp(lp - top))
-    return torch.log(mix) + top.squeeze(1)[None]
-
-
-def _object_term(hyper: Hyper, state: SamplerState, batch: Batch) -> torch.Tensor:
-    """(V, C, K) marginal object-word factor of every clip (0 where it has no object-word)."""
-    m = object_marginal(hyper, state).transpose(1, 2)                  # (V, No, K)
-    V, C = batch.objects.shape
-    g = torch.gather(m, 1, batch.objects[..., None].expand(V, C, m.shape[-1]))
-    return g * batch.has_object[..., None]
+    scaled = torch.exp(lp - top).permute(1, 2, 0).reshape(P, No * K)    # [p, o * K + k]
+    torch.mm(state.log_pi2.exp(), scaled, out=out.view(V, No * K))
+    return out.log_().add_(top.squeeze(1).T)
 
 
 def _word_index(hyper: Hyper, state: SamplerState, batch: Batch) -> torch.Tensor:
-    """(V, C, 1 or 2) rows of :func:`_word_table` summed into each clip's word term."""
+    """(V, C, 1 or 2) rows of :func:`_word_table` summed into each clip's word term: its human
+    word, and its object word's row (the zero row where it has none)."""
     ih = batch.human
-    if not (hyper.use_objects and state.log_phi12 is not None) or _marginal(hyper):
+    if not (hyper.use_objects and state.log_phi12 is not None):
         return ih[..., None]
-    Nw, No, P = hyper.n_human_words, hyper.n_object_words, hyper.n_object_topics
-    io = Nw + state.z2.clamp_min(0) * No + batch.objects
-    io = torch.where(batch.has_object, io, torch.full_like(io, Nw + P * No))
+    Nw, No = hyper.n_human_words, hyper.n_object_words
+    if _marginal(hyper):
+        V = batch.n_videos
+        io = Nw + torch.arange(V, device=ih.device)[:, None] * No + batch.objects
+        zero = Nw + V * No
+    else:
+        io = Nw + state.z2.clamp_min(0) * No + batch.objects
+        zero = Nw + hyper.n_object_topics * No
+    io = torch.where(batch.has_object, io, torch.full_like(io, zero))
     return torch.stack([ih, io], -1)
 
 
@@ -107,7 +121,7 @@ def base_logits(hyper: Hyper, state: SamplerState, batch: Batch,
     """log pi1_dk + log phi1[k, wh_n] + log phi12[k, z2_n, wo_n] (object term only where the
     clip has an object-word), no time term. (V, C, K), or (C, V, K) with ``time_major``."""
     words = word_logits(hyper, state, batch, time_major)
-    return words + (state.log_pi1[None] if time_major else state.log_pi1[:, None])
+    return words.add_(state.log_pi1[None] if time_major else state.log_pi1[:, None])
 
 
 def word_logits(hyper: Hyper, state: SamplerState, batch: Batch,
@@ -115,18 +129,14 @@ def word_logits(hyper: Hyper, state: SamplerState, batch: Batch,
     """The tempered word terms of the action-topic update, tau (log phi1[k, wh_n] + object
     term): the object term is log phi12[k, z2_n, wo_n] (``z1_objects="conditional"``) or
     log sum_p pi2_dp phi12[k, p, wo_n] (``"marginal"``; tau inside the sum). (V, C, K), or
-    (C, V, K) with ``time_major``."""
+    (C, V, K) with ``time_major``; one table lookup per clip either way."""
     K = hyper.n_action_topics
     idx = _word_index(hyper, state, batch)
     if time_major:
         idx = idx.transpose(0, 1)
     shape = idx.shape[:2]
-    words = F.embedding_bag(idx.reshape(-1, idx.shape[-1]), _word_table(hyper, state),
-                            mode="sum").view(*shape, K)
-    if _marginal(hyper) and state.log_phi12 is not None:
-        obj = _object_term(hyper, state, batch)
-        words = words + (obj.transpose(0, 1) if time_major else obj)
-    return words
+    return F.embedding_bag(idx.reshape(-1, idx.shape[-1]), _word_table(hyper, state),
+                           mode="sum").view(*shape, K)
 
 
 def _draw(logits: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
@@ -424,11 +434,13 @@ def sample_z1_chain(hyper: Hyper, state: SamplerState, batch: Batch,
     """
     V, C = batch.n_videos, batch.n_positions
     dev = batch.human.device
-    emit = word_logits(hyper, state, batch)
-    alpha, _ = _chain.forward(emit, state.log_pi1, state.eps, batch.mask)
+    emit = word_logits(hyper, state, batch, time_major=True)
+    alpha, _ = _chain.forward(emit, state.log_pi1, state.eps, batch.mask.T)
+    del emit
     u = torch.rand(V, C, 2, dtype=torch.float64, device=dev, generator=generator)
-    z = _chain.backward_sample(alpha, state.log_pi1, state.eps, batch.n_clips, u)
-    z = z * batch.mask
+    z = _chain.backward_sample(alpha, state.log_pi1, state.eps, batch.n_clips,
+                               u.transpose(0, 1)).T
+    del alpha
     if not hyper.use_time:
         return state.replace(z1=z), None
     st_new = video_time_statistics(hyper, z, batch)
