@@ -9,6 +9,7 @@ from wbtm.features.objects import (
     Candidate,
     ObjectTracker,
     ObjectTracks,
+    _seg_dist,
     box_descriptor,
     box_iou,
     clip_object_features,
@@ -26,6 +27,24 @@ def test_box_iou_hand_worked():
     assert box_iou(a, a) == 1.0
     assert box_iou(a, np.array([20, 20, 30, 30.0])) == 0.0
     assert box_iou(a, np.full(4, np.nan)) == 0.0
+
+
+def test_point_to_bone_distance_against_a_dense_walk_along_each_bone():
+    """min over bones of (distance - radius), against 2001 points along each bone; a bone of
+    zero length is its end point; the closest point may be either end or inside."""
+    rng = np.random.default_rng(0)
+    a, b = rng.normal(size=(5, 3)), rng.normal(size=(5, 3))
+    b[2] = a[2]                                                  # zero-length bone
+    radius = rng.uniform(0.0, 0.2, size=5)
+    p = rng.normal(size=(300, 3)) * 2.0
+    s = np.linspace(0.0, 1.0, 2001)
+    walk = a[:, None] + s[None, :, None] * (b - a)[:, None]    # (5, 2001, 3)
+    dense = np.linalg.norm(p[:, None, None] - walk[None], axis=-1).min(-1) - radius
+    got = _seg_dist(p, a, b, radius)
+    np.testing.assert_allclose(got, dense.min(-1), atol=2e-3)   # the walk's step is 1/2000
+    assert np.all(got <= dense.min(-1) + 1e-12)                 # the exact minimum is lower
+    np.testing.assert_allclose(_seg_dist(p[:3], a[2:3], b[2:3]),
+                               np.linalg.norm(p[:3] - a[2], axis=-1))
 
 
 @pytest.fixture(scope="module")

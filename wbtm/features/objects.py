@@ -256,13 +256,33 @@ def box_descriptor(rgb: np.ndarray, z: np.ndarray, valid: np.ndarray, fx: float,
 
 def _seg_dist(p: np.ndarray, a: np.ndarray, b: np.ndarray,
               radius: np.ndarray | float = 0.0) -> np.ndarray:
-    """(n,) min over segments a->b (s, 3) of (distance of points p (n, 3) - radius)."""
+    """(n,) min over segments a->b (s, 3) of (distance of points p (n, 3) - radius).
+
+    One segment at a time on the points' coordinate columns: no (n, s, 3) temporaries, which
+    made this the tracker's largest cost (each sum over x, y, z is added in that order, as a
+    reduction over the last axis of length 3 adds it)."""
     ab = b - a
     den = np.maximum((ab * ab).sum(-1), 1e-12)
-    ap = p[:, None, :] - a[None, :, :]
-    t = np.clip((ap * ab[None]).sum(-1) / den[None], 0.0, 1.0)
-    d = ap - t[..., None] * ab[None]
-    return (np.sqrt((d * d).sum(-1)) - radius).min(axis=1)
+    rad = np.broadcast_to(np.asarray(radius, dtype=np.float64), den.shape)
+    px, py, pz = (np.ascontiguousarray(p[:, i]) for i in range(3))
+    out = np.full(p.shape[0], np.inf)
+    for (ax, ay, az), (bx, by, bz), dd, r in zip(a, ab, den, rad, strict=True):
+        dx, dy, dz = px - ax, py - ay, pz - az
+        t = dx * bx
+        t += dy * by
+        t += dz * bz
+        t /= dd
+        np.clip(t, 0.0, 1.0, out=t)
+        dx -= t * bx
+        dy -= t * by
+        dz -= t * bz
+        dx *= dx
+        dx += dy * dy
+        dx += dz * dz
+        np.sqrt(dx, out=dx)
+        dx -= r
+        np.minimum(out, dx, out=out)
+    return out
 
 
 @dataclass
