@@ -18,7 +18,6 @@ from wbtm.features.pipeline import extract_video
 from wbtm.features.spec import FeaturesSpec, ObjectSpec
 from wbtm.features.store import save_corpus
 from wbtm.models.hmm import HMM, HMMSpec
-from wbtm.runtime.detector import train_documents
 
 from ..conftest import make_bodies
 
@@ -59,7 +58,7 @@ def tiny_bundle():
     names = [v.name for v in videos]
     corpus = Corpus(docs, 6, 0, "office", {"train": names[:4], "test": names[4:]})
     hmm = HMM(HMMSpec(n_action_topics=6, n_object_topics=2, n_iter=10)).fit(
-        train_documents(corpus))
+        corpus.training_part())
     truth = {names[1]: VideoTruth(2), names[3]: VideoTruth(3)}
     return videos, corpus, {"human": dic}, hmm, truth
 

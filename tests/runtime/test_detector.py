@@ -16,7 +16,7 @@ from wbtm.detection.detect import detect
 from wbtm.detection.store import load_calibration, save_calibration
 from wbtm.eval.protocol import SceneData, evaluate_run
 from wbtm.features.corpus import Corpus
-from wbtm.runtime.detector import ModelDetector, train_documents
+from wbtm.runtime.detector import ModelDetector
 from wbtm.runtime.sources import Frame
 from wbtm.runtime.watch import Detector, Reminder
 
@@ -77,7 +77,7 @@ def test_reset_starts_a_new_activity(bundle):
 def test_calibration_is_the_protocols(bundle, tmp_path):
     videos, corpus, _, hmm, truth = bundle
     det = _detector(bundle)
-    train = train_documents(corpus)
+    train = corpus.training_part()
     test = Corpus(corpus.documents[4:], 6, 0, "office")
     res = evaluate_run(hmm, SceneData("office", train, test, truth), SPEC, DETECT, "hmm")
     assert det.calibration == res.calibration and det.calibration.rule == "pseudo"

@@ -107,7 +107,6 @@ def rendered(tmp_path_factory):
     from wbtm.features.spec import FeaturesSpec
     from wbtm.features.store import load_corpus
     from wbtm.models.hmm import HMM, HMMSpec
-    from wbtm.runtime.detector import train_documents
     from wbtm.sim.generate import simulate
     from wbtm.sim.spec import SceneSplit, SimSpec
 
@@ -121,7 +120,7 @@ def rendered(tmp_path_factory):
     folder = run_features(root / "data", fs, root / "corpus", progress=False)["office"]
     corpus = load_corpus(folder)[0]
     hmm = HMM(HMMSpec(n_action_topics=10, n_object_topics=4, n_iter=20))
-    ckpt = hmm.fit(train_documents(corpus)).save(root / "model.pt")
+    ckpt = hmm.fit(corpus.training_part()).save(root / "model.pt")
     return {"data": root / "data", "corpus": folder, "checkpoint": ckpt, "features": fs,
             "test": corpus.meta["test"][0]}
 

@@ -76,7 +76,7 @@ def load_corpora(cfg: Any, model_spec: Any) -> dict[str, Any]:
         from wbtm.features.store import load_corpus
 
         corpus, _, _ = load_corpus(Path(cfg.corpus).expanduser())
-        return {corpus.scene or "corpus": _train_part(corpus)}
+        return {corpus.scene or "corpus": corpus.training_part()}
     data = to_spec(cfg.data, DataSpec, "data")
     if data.root:
         from wbtm.features.pipeline import run_features
@@ -86,7 +86,8 @@ def load_corpora(cfg: Any, model_spec: Any) -> dict[str, Any]:
         spec = to_spec(cfg.features, FeaturesSpec, "features")
         folders = run_features(Path(data.root).expanduser(), spec, output_dir() / "corpus",
                                cache_dir=cache_path(cfg.cache_dir), scenes=data.scenes or None)
-        return {scene: _train_part(load_corpus(folder)[0]) for scene, folder in folders.items()}
+        return {scene: load_corpus(folder)[0].training_part()
+                for scene, folder in folders.items()}
     from wbtm.models.generate import sample_corpus
     from wbtm.models.spec import TopicModelSpec
 
@@ -96,17 +97,6 @@ def load_corpora(cfg: Any, model_spec: Any) -> dict[str, Any]:
     corpus, _ = sample_corpus(planted, g.n_docs, g.n_clips, g.seed,
                               n_human_words=g.n_human_words, n_object_words=g.n_object_words)
     return {"generated": corpus}
-
-
-def _train_part(corpus: Any) -> Any:
-    """The training documents of a corpus that records its split (all of them otherwise)."""
-    from wbtm.features.corpus import Corpus
-
-    train = set(corpus.meta.get("train", []))
-    if not train:
-        return corpus
-    docs = tuple(d for d in corpus.documents if d.name in train)
-    return Corpus(docs, corpus.n_human_words, corpus.n_object_words, corpus.scene, corpus.meta)
 
 
 def _calibrate(model: Any, corpus: Any, spec: Any, path: Path) -> dict[str, Any]:

@@ -11,7 +11,7 @@ Shapes: C clips, T frames, F frame-feature dims.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -88,6 +88,14 @@ class Corpus:
     @property
     def has_objects(self) -> bool:
         return self.n_object_words > 0 and any(d.object_words is not None for d in self.documents)
+
+    def training_part(self) -> Corpus:
+        """The training documents when the corpus records its split (``meta["train"]``, as
+        :func:`wbtm.features.pipeline.run_features` writes it), else all of them."""
+        names = set(self.meta.get("train", []))
+        if not names:
+            return self
+        return replace(self, documents=tuple(d for d in self.documents if d.name in names))
 
 
 def check_timestamps(t: object, n_clips: int, where: str) -> np.ndarray:

@@ -74,20 +74,12 @@ from wbtm.models.base import Assignment, Estimator
 from wbtm.runtime.sources import Frame
 from wbtm.runtime.watch import Reminder
 
-__all__ = ["ModelDetector", "topic_classes", "train_documents"]
+__all__ = ["ModelDetector", "topic_classes"]
 
 FrameReader = Callable[[str, int], "np.ndarray | None"]
 """``(training video name, 0-based frame) -> (H, W, 3) uint8 RGB`` or None."""
 
 _JPEG_QUALITY = 90
-
-
-def train_documents(corpus: Corpus) -> Corpus:
-    """The training documents of a corpus that records its split (``meta["train"]``), else all."""
-    names = set(corpus.meta.get("train", []))
-    if not names:
-        return corpus
-    return replace(corpus, documents=tuple(d for d in corpus.documents if d.name in names))
 
 
 def topic_classes(estimator: Estimator, train: Corpus, assignments: Sequence[Assignment],
@@ -161,7 +153,7 @@ class ModelDetector:
         self.spec = spec or DetectSpec()
         self.remind_without_box = bool(remind_without_box)
         self.device = device
-        self.train = train_documents(corpus)
+        self.train = corpus.training_part()
         if not self.train.documents:
             raise ValueError("ModelDetector: the corpus has no training document")
         hw = self.dictionaries["human"].n_words

@@ -104,9 +104,8 @@ def _train(scene: str, folder: Path, model: Any, train: Any, out: Path,
            log: Callable[[str], None]) -> Path:
     from wbtm.features.store import load_corpus
     from wbtm.models.registry import build_estimator
-    from wbtm.runtime.detector import train_documents
 
-    corpus = train_documents(load_corpus(folder)[0])
+    corpus = load_corpus(folder)[0].training_part()
     if not corpus.has_objects and getattr(model, "use_objects", False):
         model = dataclasses.replace(model, use_objects=False)
     t0 = time.perf_counter()
