@@ -377,3 +377,16 @@ def test_run_protocol_writes_the_attribution_beside_its_controls(tmp_path):
     oracle = EvalSpec(methods=("wbtm",), seeds=(0, 1), oracle="labels", n_pictures=0)
     out = run_protocol([make_scene()], lambda *a: None, oracle, DetectSpec(), tmp_path / "o")
     assert list(out) == ["oracle"] and out["oracle"]["office"]["seeds"] == 1
+
+
+def test_oracle_segments_are_counted_as_the_truth_is(tmp_path):
+    # no-action frames (class 0) between two actions: 2 true segments, and the oracle's 2 too
+    # (its topic-0 run is not an action); a model's topic-0 run would count
+    scene = make_scene()
+    gap = make_doc("test_full", [1, 0, 2])
+    scene = replace(scene, test=replace(scene.test, documents=(gap,) + scene.test.documents[1:]))
+    oracle = EvalSpec(methods=("wbtm",), seeds=(0,), oracle="labels", n_pictures=0,
+                      write_predictions=False)
+    run_protocol([scene], lambda *a: None, oracle, DetectSpec(), tmp_path)
+    (run,) = [json.loads(x) for x in (tmp_path / "runs.jsonl").read_text().splitlines()]
+    assert run["segments_per_video"] == run["true_segments_per_video"] == pytest.approx(2)

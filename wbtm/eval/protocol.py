@@ -37,7 +37,8 @@ directory:
     one line per run: method, scene, seed, n_action_topics (null: the method's default),
     metrics, ``train_frame_acc`` (Frame-Acc of the training split under its own mapping: the
     figure to choose settings on), threshold, calibration and its ``labelled_check``, mapping,
-    ``segments_per_video`` (runs of the predicted frame topics, mean over test videos) beside
+    ``segments_per_video`` (runs of the predicted frame topics, mean over test videos; on
+    oracle segments the no-action frames are left out, as for the truth) beside
     ``true_segments_per_video`` (runs of the action labels), seconds to fit and to evaluate.
 ``detections.jsonl``
     one line per (method, seed, test video) at the default K: the
@@ -517,8 +518,8 @@ def run_protocol(
                "metrics": res.metrics, "train_frame_acc": res.train_frame_acc,
                "threshold": res.threshold, "calibration": res.calibration.to_dict(),
                "labelled_check": res.labelled_check, "topic_classes": res.topic_classes,
-               "segments_per_video": float(np.mean([run_count(t) for t, _, _ in
-                                                    res.predictions.values()])),
+               "segments_per_video": float(np.mean([run_count(t, drop=0 if oracle else None)
+                                                    for t, _, _ in res.predictions.values()])),
                "true_segments_per_video": float(np.mean([run_count(d.labels, drop=0) for d in
                                                          scene.test.documents])),
                "fit_s": t1 - t0, "eval_s": t2 - t1}
