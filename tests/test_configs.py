@@ -44,9 +44,12 @@ OPTIONS = sorted((g, p.stem) for g in ("data", "sim", "features", "model", "trai
 def test_every_group_option_converts_to_its_spec(group, option):
     from omegaconf import OmegaConf
 
-    node = OmegaConf.load(CONF / group / f"{option}.yaml")
-    node.pop("defaults", None)
-    spec = _group_specs()[group](node)
+    def load(name):  # an option that extends a sibling (defaults: [sibling, _self_]) on it
+        node = OmegaConf.load(CONF / group / f"{name}.yaml")
+        bases = [load(d) for d in node.pop("defaults", []) if d != "_self_"]
+        return OmegaConf.merge(*bases, node)
+
+    spec = _group_specs()[group](load(option))
     assert spec is not None
 
 

@@ -1,32 +1,11 @@
 # The paper's WBTM: every clip draws its action-topic on its own, z1 given z2 (WBTM),
-# untempered words, no object sharing. model=wbtm is the default, with temporal coherence
+# untempered words, no object sharing: model=wbtm with its temporal-coherence switches off
 # (docs/design.md, *Temporal coherence*). Schema: wbtm.models.spec.TopicModelSpec (1:1).
-name: wbtm
-n_action_topics: 20
-n_object_topics: 20
-beta1: 0.01
-beta12: 0.01
-alpha: 0.1
-use_objects: true
-use_correlation: true
-use_time: true
-temporal_weight: 1.0                # c: docs/design.md, *Temporal weight*
-temporal_weight_mode: inverse_other_clips   # clip_overlap | inverse_other_clips | constant
-time_pseudo_count: 1.0
-time_var_floor: 0.0001
-time_normalise: true
-sigma_reg: 0.01
-mh_independence_steps: 1
-mh_random_walk_steps: 4
-mh_rw_scale: 0.5
-forgotten_word_term: pair_mass
-draw_dtype: float64
-time_term: running
-sticky_chain: false                 # the paper: every clip draws its action-topic on its own
-switch_prob: 0.01
-sample_switch: true
-switch_prior_a: 1.0
-switch_prior_b: 1.0
+defaults:
+  - wbtm
+  - _self_
+
+sticky_chain: false
 z1_objects: conditional
 word_temper: none
 object_sharing: 0.0

@@ -37,8 +37,13 @@ def small(name="wbtm", **kw):
 
 @pytest.mark.parametrize("name", ["wbtm", "catm", "lda", "wbtm_paper", "catm_paper"])
 def test_model_configs_convert_one_to_one(name):
-    cfg = OmegaConf.merge(OmegaConf.structured(TopicModelSpec),
-                          OmegaConf.load(CONF / "model" / f"{name}.yaml"))
+    from hydra import compose, initialize_config_module
+
+    import wbtm.cli.train  # noqa: F401  (registers the app's schema)
+
+    with initialize_config_module("wbtm.conf", version_base="1.3"):
+        node = compose("train", overrides=[f"model={name}"]).model
+    cfg = OmegaConf.merge(OmegaConf.structured(TopicModelSpec), node)
     model, _, paper = name.partition("_")
     assert OmegaConf.to_object(cfg) == preset(model, paper=bool(paper))
 
