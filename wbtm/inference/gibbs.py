@@ -439,7 +439,7 @@ def sample_z1_chain(hyper: Hyper, state: SamplerState, batch: Batch,
     del emit
     u = torch.rand(V, C, 2, dtype=torch.float64, device=dev, generator=generator)
     z = _chain.backward_sample(alpha, state.log_pi1, state.eps, batch.n_clips,
-                               u.transpose(0, 1)).T
+                               u.transpose(0, 1)).T.contiguous()
     del alpha
     if not hyper.use_time:
         return state.replace(z1=z), None
