@@ -334,7 +334,9 @@ def test_simulator_as_a_separate_process():
         assert line[0] == "LISTENING", p.stderr.read()
         dev = open_pantilt(DeviceSpec(serial_url=f"socket://127.0.0.1:{line[1]}"))
         dev.move_to(-7.5, 3.0)
-        assert _settle(dev, (-7.5, 3.0)) == pytest.approx((-7.5, 3.0))
+        # another process slews in real time: give it time on a loaded machine (returns as
+        # soon as it is there)
+        assert _settle(dev, (-7.5, 3.0), timeout=10.0) == pytest.approx((-7.5, 3.0))
         dev.laser(True)
         dev.close()
         p.send_signal(signal.SIGTERM)
