@@ -20,11 +20,11 @@ from wbtm.runtime.errors import DeviceError, DeviceTimeout
 from wbtm.runtime.sim import SimDevice, SimServer
 
 
-def _settle(dev, target, timeout=1.0):
+def _settle(dev, target, timeout=1.0, tol=0.02):
     t_end = time.monotonic() + timeout
     while time.monotonic() < t_end:
         p = dev.position()
-        if abs(p[0] - target[0]) < 0.02 and abs(p[1] - target[1]) < 0.02:
+        if abs(p[0] - target[0]) < tol and abs(p[1] - target[1]) < tol:
             return p
         time.sleep(0.005)
     return dev.position()
@@ -336,7 +336,7 @@ def test_simulator_as_a_separate_process():
         dev.move_to(-7.5, 3.0)
         # another process slews in real time: give it time on a loaded machine (returns as
         # soon as it is there)
-        assert _settle(dev, (-7.5, 3.0), timeout=10.0) == pytest.approx((-7.5, 3.0))
+        assert _settle(dev, (-7.5, 3.0), timeout=10.0, tol=1e-6) == pytest.approx((-7.5, 3.0))
         dev.laser(True)
         dev.close()
         p.send_signal(signal.SIGTERM)
