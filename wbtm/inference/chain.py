@@ -60,8 +60,9 @@ def forward(log_emit: torch.Tensor, log_pi: torch.Tensor, eps: torch.Tensor,
     """
     C, V, K = log_emit.shape
     dt = log_emit.dtype
-    top = log_emit.amax(-1, keepdim=True).masked_fill_(~mask[..., None], 0.0)
-    alpha = (log_emit - top).contiguous().masked_fill_(~mask[..., None], 0.0).exp_()  # max 1
+    pad = ~mask[..., None]
+    top = log_emit.amax(-1, keepdim=True).masked_fill_(pad, 0.0)
+    alpha = (log_emit - top).contiguous().masked_fill_(pad, 0.0).exp_()  # emissions, max 1
     e = eps.to(dt)
     pi = log_pi.exp()
     fresh = e * pi                                                     # eps pi (V, K)
