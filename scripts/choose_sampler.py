@@ -55,17 +55,12 @@ def training_split(dataset, scene: str, cache: Path | None):
     return replace(corpus, documents=tuple(d for d in corpus.documents if d.name in names))
 
 
-def true_segments(labels: np.ndarray) -> int:
-    y = np.asarray(labels)
-    y = y[y > 0]
-    return 1 + int(np.sum(np.diff(y) != 0)) if y.size else 0
-
-
 def score(docs, assignments, k: int) -> dict[str, float]:
     from wbtm.eval.mapping import apply_mapping, fit_mapping
     from wbtm.eval.metrics import (
         clip_confidence,
         frame_accuracy,
+        run_count,
         segment_accuracy,
         segment_average_precision,
     )
@@ -78,9 +73,8 @@ def score(docs, assignments, k: int) -> dict[str, float]:
     labels = [np.asarray(d.labels, np.int64) for d in docs]
     classes = [apply_mapping(z, mapping) for z, _ in frames]
     return {
-        "segments": float(np.mean([1 + np.sum(np.diff(a.action_topics) != 0)
-                                   for a in assignments])),
-        "true_segments": float(np.mean([true_segments(d.labels) for d in docs])),
+        "segments": float(np.mean([run_count(a.action_topics) for a in assignments])),
+        "true_segments": float(np.mean([run_count(d.labels, drop=0) for d in docs])),
         "frame_acc": frame_accuracy(labels, classes).mean,
         "seg_acc": segment_accuracy(labels, classes).mean,
         "seg_ap": segment_average_precision(labels, classes, [c for _, c in frames]).mean,
