@@ -227,6 +227,23 @@ def test_one_factor_draws_match_softmax_including_underflow_rows():
         assert chi.pvalue > 1e-4 and counts[~keep].sum() == 0, (v, row, counts, p)
 
 
+def test_one_factor_draws_with_more_topics_than_a_byte_counts():
+    """The one-factor path counts cumulative sums below the threshold in a byte up to 256
+    topics; past that it counts in int64: 300 topics against the softmax."""
+    from scipy import stats
+
+    g = torch.Generator().manual_seed(5)
+    K, N = 300, 60000
+    ta = (-torch.arange(K, dtype=torch.float64) / 40.0)[None]
+    prior = torch.zeros(1, K, dtype=torch.float64)
+    u = torch.rand(1, N, 1, dtype=torch.float64, generator=g)
+    z = gibbs._draw_product([(ta, torch.zeros(1, N, dtype=torch.int64))], prior, u)[0]
+    assert int(z.max()) > 255
+    p = torch.softmax(ta[0], -1).numpy()
+    counts = np.bincount(z.numpy(), minlength=K)
+    assert stats.chisquare(counts, p * N).pvalue > 1e-4
+
+
 def test_product_space_draws_in_float32_match_softmax():
     from scipy import stats
 

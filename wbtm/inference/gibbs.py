@@ -153,8 +153,9 @@ def _draw_product(factors: list[tuple[torch.Tensor, torch.Tensor]], log_prior: t
     space.
 
     With one factor whose table is small next to the clips (the LDA sweep), the cumulative
-    sums over topics of prior_d[k] T[i, k] are made once per (video, table row) and each clip
-    reads its own: one gather and one comparison per clip and topic.
+    sums over topics of prior_d[k] T[i, k] are made once per (video, table row), topic-major
+    (one plane per topic, summed in float64 and rounded once, as a CPU cumsum does), and each
+    clip gathers its column and counts the sums at or below its threshold.
 
     Parameters
     ----------
@@ -174,18 +175,25 @@ def _draw_product(factors: list[tuple[torch.Tensor, torch.Tensor]], log_prior: t
     scaled = [torch.exp(t - t.amax(-1, keepdim=True)).to(dtype) for t, _ in factors]
     R = scaled[0].shape[0]
     if len(factors) == 1 and R <= C:
-        # cdf[v, r, k] = sum_{j <= k} prior[v, j] table[r, j]: (V, R, K); each clip takes the
-        # row of its video and word and searches it
-        cdf = torch.cumsum(prior[:, None, :] * scaled[0][None], 2).view(V * R, K)
+        # planes[k, v * R + r] = sum_{j <= k} prior[v, j] table[r, j]
+        planes = torch.empty(K, V * R, dtype=dtype, device=u.device)
+        acc = torch.zeros(V, R, dtype=torch.float64, device=u.device)
+        pt, tt = prior.T.contiguous(), scaled[0].T.contiguous()
+        for k in range(K):
+            acc.add_(torch.outer(pt[k], tt[k]))
+            planes[k].copy_(acc.view(-1))
         rows = (torch.arange(V, device=u.device)[:, None] * R + factors[0][1]).reshape(-1)
-        uu = u.reshape(-1, 1).to(dtype)
+        uu = u.reshape(-1).to(dtype)
         z = torch.empty(V * C, dtype=torch.int64, device=u.device)
-        for s in range(0, V * C, _CHUNK):  # chunks of clips whose rows stay in cache
-            w = cdf.index_select(0, rows[s:s + _CHUNK])                 # (chunk, K)
-            z[s:s + _CHUNK] = torch.searchsorted(w, uu[s:s + _CHUNK] * w[:, -1:],
-                                                 right=True).squeeze(1)
+        count_dtype = torch.uint8 if K <= 256 else torch.int64
+        for s in range(0, V * C, _CHUNK):  # chunks of clips whose columns stay in cache
+            w = planes.index_select(1, rows[s:s + _CHUNK])                # (K, chunk)
+            below = w[:-1] <= uu[s:s + _CHUNK] * w[-1]
+            z[s:s + _CHUNK] = below.view(torch.uint8).sum(0, dtype=count_dtype)
         z = z.view(V, C).clamp_max_(K - 1)
-        total = cdf[:, -1].view(V, R).gather(1, factors[0][1])
+        under = ~(planes[-1] > torch.finfo(dtype).tiny * 1e8)
+        bad = (under[rows].view(V, C) if bool(under.any())
+               else torch.zeros(V, C, dtype=torch.bool, device=u.device))
     else:
         # topic-major (K, V, C): every pass below is a contiguous, vectorised row operation
         w = None
@@ -197,7 +205,7 @@ def _draw_product(factors: list[tuple[torch.Tensor, torch.Tensor]], log_prior: t
         total = w[-1]
         thr = u.view(V, C).to(dtype) * total
         z = (w[:-1] <= thr).sum(0)
-    bad = ~(total > torch.finfo(dtype).tiny * 1e8)
+        bad = ~(total > torch.finfo(dtype).tiny * 1e8)
     if bool(bad.any()):
         vi, ci = bad.nonzero(as_tuple=True)
         lg = log_prior[vi]

@@ -44,13 +44,18 @@ def word_counts(human: torch.Tensor, objects: torch.Tensor, mask: torch.Tensor,
     """N1 (K, Nw): human-words per action-topic; N12 (K, P, No): object-words per topic pair
     (None when ``n_object_words`` is 0). float64."""
     K, P, Nw, No = n_topics, n_object_topics, n_human_words, n_object_words
-    idx = (z1 * Nw + human)[mask]
-    n1 = torch.bincount(idx, minlength=K * Nw).reshape(K, Nw).to(torch.float64)
+    n1 = _bincount_where(z1 * Nw + human, mask, K * Nw).reshape(K, Nw)
     if No == 0 or P == 0:
         return n1, None
-    idx2 = ((z1 * P + z2.clamp_min(0)) * No + objects)[has_object]
-    n12 = torch.bincount(idx2, minlength=K * P * No).reshape(K, P, No).to(torch.float64)
-    return n1, n12
+    n12 = _bincount_where((z1 * P + z2.clamp_min(0)) * No + objects, has_object, K * P * No)
+    return n1, n12.reshape(K, P, No)
+
+
+def _bincount_where(idx: torch.Tensor, keep: torch.Tensor, n: int) -> torch.Tensor:
+    """float64 counts of ``idx[keep]`` in [0, n): the dropped entries go to an extra bin
+    (cheaper than gathering the kept ones)."""
+    idx = idx.masked_fill(~keep, n).reshape(-1)
+    return torch.bincount(idx, minlength=n + 1)[:n].to(torch.float64)
 
 
 def topic_counts(z: torch.Tensor, valid: torch.Tensor, n_topics: int) -> torch.Tensor:
