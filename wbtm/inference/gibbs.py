@@ -190,7 +190,7 @@ def _draw_product(factors: list[tuple[torch.Tensor, torch.Tensor]], log_prior: t
             w = planes.index_select(1, rows[s:s + _CHUNK])                # (K, chunk)
             below = w[:-1] <= uu[s:s + _CHUNK] * w[-1]
             z[s:s + _CHUNK] = below.view(torch.uint8).sum(0, dtype=count_dtype)
-        z = z.view(V, C).clamp_max_(K - 1)
+        z = z.view(V, C)  # at most K - 1: the last sum is never compared
         under = ~(planes[-1] > torch.finfo(dtype).tiny * 1e8)
         bad = (under[rows].view(V, C) if bool(under.any())
                else torch.zeros(V, C, dtype=torch.bool, device=u.device))
