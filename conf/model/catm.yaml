@@ -30,3 +30,4 @@ switch_prior_b: 1.0
 z1_objects: marginal                # z1 updated with z2 summed out (conditional: the paper)
 word_temper: clip_overlap           # word likelihoods ^ (step / clip length) (none: the paper)
 object_sharing: 20.0                # phi12[k, p] shrunk toward object-topic p's pooled words
+object_chain: false                 # no object side in CaTM (kept to mirror the schema)

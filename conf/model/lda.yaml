@@ -29,3 +29,4 @@ switch_prior_b: 1.0
 z1_objects: conditional
 word_temper: none
 object_sharing: 0.0
+object_chain: false

@@ -27,6 +27,7 @@ switch_prob: 0.01                   # eps, the chain's switch probability: its s
 sample_switch: true                 # eps sampled from its Beta conditional every sweep
 switch_prior_a: 1.0                 # Beta prior of eps
 switch_prior_b: 1.0
-z1_objects: marginal                # z1 updated with z2 summed out (conditional: the paper)
+z1_objects: conditional             # z1 updated given z2 (marginal: z2 summed out, no object chain)
 word_temper: clip_overlap           # word likelihoods ^ (step / clip length) (none: the paper)
 object_sharing: 20.0                # phi12[k, p] shrunk toward object-topic p's pooled words
+object_chain: true                  # a sticky object-topic chain too (needs z1_objects: conditional)

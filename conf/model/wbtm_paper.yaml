@@ -1,4 +1,4 @@
-# The paper's WBTM: every clip draws its action-topic on its own, z1 given z2 (WBTM),
+# The paper's WBTM: every clip draws its action- and object-topics on their own, z1 given z2,
 # untempered words, no object sharing: model=wbtm with its temporal-coherence switches off
 # (docs/design.md, *Temporal coherence*). Schema: wbtm.models.spec.TopicModelSpec (1:1).
 defaults:
@@ -9,3 +9,4 @@ sticky_chain: false
 z1_objects: conditional
 word_temper: none
 object_sharing: 0.0
+object_chain: false

@@ -312,3 +312,66 @@ def test_switch_augmentation_samples_the_posterior_of_eps(wrong):
     ks = stats.kstest(e[:, 0].numpy(), lambda q: np.interp(q, grid, cdf))
     print(f"wrong={wrong}: KS p {ks.pvalue:.3g}")
     assert (ks.pvalue < 1e-6) if wrong else (ks.pvalue > 1e-4)
+
+
+def _object_chain_problem():
+    hyper, doc, one, (t, wh, wo) = _time_problem(seed=3)
+    hyper = hyper.__class__(**{**hyper.__dict__, "chain": True, "z1_objects": "conditional",
+                               "object_chain": True, "use_time": False, "word_weight": 0.7,
+                               "sample_switch": False})
+    batch, state = _replicate(hyper, doc, one, 0.5)
+    state = state.replace(z2=torch.where(batch.mask, 0, -1),
+                          eps2=torch.tensor(0.3, dtype=torch.float64))
+    return hyper, one, batch, state, wh, wo
+
+
+def _object_chain_logp(one, z1, z2, wh, wo, eps, eps2, tau):
+    lp = _brute_chain_logp(z1, one.log_pi1[0], eps) + _brute_chain_logp(z2, one.log_pi2[0], eps2)
+    for n in range(len(z1)):
+        lp += tau * float(one.log_phi1[z1[n], wh[n]])
+        if wo[n] != MISSING_WORD:  # a clip without an object-word emits nothing
+            lp += tau * float(one.log_phi12[z1[n], z2[n], wo[n]])
+    return lp
+
+
+@pytest.mark.parametrize("wrong", [False, True])
+def test_object_chain_block_matches_enumerated_posterior(wrong):
+    """z2 | z1 under the object-topic chain (every clip in the chain, the clip without an
+    object-word emitting nothing), by FFBS, against enumeration; the same block with eps2 = 1
+    (each clip's object-topic drawn on its own) is rejected."""
+    hyper, one, batch, state, wh, wo = _object_chain_problem()
+    z1 = (1, 0, 0, 1)
+    state = state.replace(z1=torch.tensor(z1).expand_as(state.z1).contiguous())
+    if wrong:
+        state = state.replace(eps2=torch.tensor(1.0, dtype=torch.float64))
+    state = gibbs.sample_z2(hyper, state, batch, torch.Generator().manual_seed(12))
+    keys, lps = [], []
+    for z2 in itertools.product(range(2), repeat=4):
+        keys.append(z2)
+        lps.append(_object_chain_logp(one, z1, z2, wh, wo, 0.5, 0.3, 0.7))
+    lps = np.array(lps)
+    probs = np.exp(lps - np.logaddexp.reduce(lps))
+    p = _chi2(state.z2.numpy(), keys, probs)
+    print(f"object chain wrong={wrong}: chi2 p {p:.3g}")
+    assert (p < 1e-10) if wrong else (p > 1e-4)
+
+
+def test_both_chains_alternated_sample_the_enumerated_joint():
+    """Alternating the z1 block given z2 (conditional) and the z2 block given z1 leaves the
+    joint of both chains invariant: after 30 rounds from a fixed start, (z1, z2) against the
+    enumerated joint of the tiny video (256 states)."""
+    hyper, one, batch, state, wh, wo = _object_chain_problem()
+    g = torch.Generator().manual_seed(13)
+    for _ in range(30):
+        state, _ = gibbs.sample_z1_chain(hyper, state, batch, g)
+        state = gibbs.sample_z2(hyper, state, batch, g)
+    keys, lps = [], []
+    for z1 in itertools.product(range(2), repeat=4):
+        for z2 in itertools.product(range(2), repeat=4):
+            keys.append(z1 + z2)
+            lps.append(_object_chain_logp(one, z1, z2, wh, wo, 0.5, 0.3, 0.7))
+    lps = np.array(lps)
+    probs = np.exp(lps - np.logaddexp.reduce(lps))
+    p = _chi2(torch.cat([state.z1, state.z2], 1).numpy(), keys, probs)
+    print(f"both chains: chi2 p {p:.3g}")
+    assert p > 1e-4

@@ -260,30 +260,43 @@ def _object_prior(hyper: Hyper, state: SamplerState) -> torch.Tensor | float:
 
 
 def _pi_counts(hyper: Hyper, state: SamplerState, batch: Batch, generator: torch.Generator):
-    """Counts of the draws from pi1_d and pi2_d. With the sticky chain, only fresh draws come
-    from pi1_d: the switch indicators of the clips that kept their topic are drawn given z
-    (:func:`wbtm.inference.chain.fresh_counts`). Also returns (fresh draws among transitions,
-    transitions) for eps, or None without the chain."""
+    """Counts of the draws from pi1_d and pi2_d. With a sticky chain, only fresh draws come
+    from pi_d: the switch indicators of the clips that kept their topic are drawn given z
+    (:func:`wbtm.inference.chain.fresh_counts`). Also returns, per chain, (fresh draws among
+    transitions, transitions) for its switch probability, or None without that chain."""
     n1, n2 = counts_of(hyper, state, batch)
-    if not hyper.chain:
-        return n1, n2, None
-    jumps, stays = _chain.transition_counts(state.z1, batch.mask, hyper.n_action_topics)
-    fresh = _chain.fresh_counts(stays, state.log_pi1, state.eps, generator)
+    switches = switches2 = None
+    if hyper.chain:
+        n1, switches = _fresh(state.z1, batch, hyper.n_action_topics, state.log_pi1, state.eps,
+                              generator)
+    if hyper.use_objects and hyper.object_chain:
+        n2, switches2 = _fresh(state.z2.clamp_min(0), batch, hyper.n_object_topics,
+                               state.log_pi2, state.eps2, generator)
+    return n1, n2, switches, switches2
+
+
+def _fresh(z: torch.Tensor, batch: Batch, n_topics: int, log_pi: torch.Tensor,
+           eps: torch.Tensor, generator: torch.Generator):
+    """Fresh draws per video and topic of one chain, and (fresh draws among transitions,
+    transitions)."""
+    jumps, stays = _chain.transition_counts(z, batch.mask, n_topics)
+    fresh = _chain.fresh_counts(stays, log_pi, eps, generator)
     first = batch.mask[:, 0].to(torch.float64).sum()
     n_trans = (batch.n_clips - 1).clamp_min(0).sum().to(torch.float64)
-    return jumps + fresh, n2, (jumps.sum() - first + fresh.sum(), n_trans)
+    return jumps + fresh, (jumps.sum() - first + fresh.sum(), n_trans)
 
 
 def sample_pi(hyper: Hyper, state: SamplerState, batch: Batch, generator: torch.Generator,
               update_switch: bool = True) -> tuple[SamplerState, SweepInfo]:
     """pi1_d, pi2_d given the counts: MH on v_d (correlated prior) or Dir(alpha + counts); with
-    the sticky chain and ``update_switch`` (and ``sample_switch``), eps from its Beta
-    conditional given the same switch indicators."""
-    n1, n2, switches = _pi_counts(hyper, state, batch, generator)
-    if switches is not None and update_switch and hyper.sample_switch:
-        eps = _chain.sample_switch_prob(switches[0], switches[1], hyper.switch_prior_a,
-                                        hyper.switch_prior_b, generator)
-        state = state.replace(eps=eps.to(state.log_pi1.device))
+    a sticky chain and ``update_switch`` (and ``sample_switch``), its switch probability (eps,
+    eps2) from its Beta conditional given the same switch indicators."""
+    n1, n2, switches, switches2 = _pi_counts(hyper, state, batch, generator)
+    for name, sw in (("eps", switches), ("eps2", switches2)):
+        if sw is not None and update_switch and hyper.sample_switch:
+            e = _chain.sample_switch_prob(sw[0], sw[1], hyper.switch_prior_a,
+                                          hyper.switch_prior_b, generator)
+            state = state.replace(**{name: e.to(state.log_pi1.device)})
     if not hyper.use_correlation:
         lp1 = _mom.log_dirichlet(n1 + hyper.alpha, generator)
         lp2 = None if n2 is None else _mom.log_dirichlet(n2 + hyper.alpha, generator)
@@ -464,9 +477,12 @@ def sample_z1_chain(hyper: Hyper, state: SamplerState, batch: Batch,
 
 def sample_z2(hyper: Hyper, state: SamplerState, batch: Batch,
               generator: torch.Generator) -> SamplerState:
-    """Draw every z2 at once: p(z2_n = p) ~ pi2_dp phi12[z1_n, p, wo_n]^tau."""
+    """Draw every z2 at once: p(z2_n = p) ~ pi2_dp phi12[z1_n, p, wo_n]^tau; with the object
+    chain, each video's whole object-topic sequence given z1 (:func:`sample_z2_chain`)."""
     if not hyper.use_objects:
         return state
+    if hyper.object_chain:
+        return sample_z2_chain(hyper, state, batch, generator)
     K, P, No = hyper.n_action_topics, hyper.n_object_topics, hyper.n_object_words
     V, C = batch.n_videos, batch.n_positions
     table = state.log_phi12.permute(0, 2, 1).reshape(K * No, P) * hyper.word_weight
@@ -474,6 +490,27 @@ def sample_z2(hyper: Hyper, state: SamplerState, batch: Batch,
     z2 = _draw_product([(table, state.z1 * No + batch.objects)], state.log_pi2, u,
                        _DTYPES[hyper.draw_dtype])
     return state.replace(z2=torch.where(batch.has_object, z2, torch.full_like(z2, -1)))
+
+
+def sample_z2_chain(hyper: Hyper, state: SamplerState, batch: Batch,
+                    generator: torch.Generator) -> SamplerState:
+    """Every video's whole object-topic sequence in one block given z1 (the object chain):
+    forward filtering and backward sampling of p(z2_d | z1_d, pi2_d, eps2, phi12), the
+    emission of clip n being phi12[z1_n, p, wo_n]^tau, or nothing (1) for a clip without an
+    object-word. Exact: no other term of the model depends on z2."""
+    K, P, No = hyper.n_action_topics, hyper.n_object_topics, hyper.n_object_words
+    V, C = batch.n_videos, batch.n_positions
+    dev = batch.human.device
+    table = torch.cat([state.log_phi12.permute(0, 2, 1).reshape(K * No, P) * hyper.word_weight,
+                       torch.zeros(1, P, dtype=state.log_phi12.dtype, device=dev)])
+    row = torch.where(batch.has_object, state.z1 * No + batch.objects, K * No)
+    emit = F.embedding(row.T, table)                                    # (C, V, P)
+    alpha, _ = _chain.forward(emit, state.log_pi2, state.eps2, batch.mask.T)
+    del emit
+    u = torch.rand(V, C, 2, dtype=torch.float64, device=dev, generator=generator)
+    z2 = _chain.backward_sample(alpha, state.log_pi2, state.eps2, batch.n_clips,
+                                u.transpose(0, 1)).T
+    return state.replace(z2=torch.where(batch.mask, z2, torch.full_like(z2, -1)))
 
 
 def update_moments(hyper: Hyper, state: SamplerState, batch: Batch) -> SamplerState:
@@ -525,7 +562,8 @@ def sweep(hyper: Hyper, state: SamplerState, batch: Batch, generator: torch.Gene
 def init_state(hyper: Hyper, batch: Batch, generator: torch.Generator, lda_sweeps: int,
                log_phi1: torch.Tensor | None = None, log_phi12: torch.Tensor | None = None,
                mu: torch.Tensor | None = None, sigma: torch.Tensor | None = None,
-               time=None, eps: torch.Tensor | None = None) -> SamplerState:
+               time=None, eps: torch.Tensor | None = None,
+               eps2: torch.Tensor | None = None) -> SamplerState:
     """Initial state (docs/design.md, *Initialisation*): random topics, ``lda_sweeps`` plain
     LDA sweeps (alpha, beta; with the sticky chain, if the model has one, its eps kept at
     ``switch_prob``), v_d by inverse stick-breaking of the smoothed LDA proportions, mu / Sigma /
@@ -538,7 +576,8 @@ def init_state(hyper: Hyper, batch: Batch, generator: torch.Generator, lda_sweep
     z1 = torch.randint(0, K, (V, C), generator=generator, device=dev) * batch.mask
     if hyper.use_objects:
         z2 = torch.randint(0, P, (V, C), generator=generator, device=dev)
-        z2 = torch.where(batch.has_object, z2, torch.full_like(z2, -1))
+        z2 = torch.where(batch.mask if hyper.object_chain else batch.has_object, z2,
+                         torch.full_like(z2, -1))
     else:
         z2 = torch.full((V, C), -1, dtype=torch.int64, device=dev)
     # the LDA sweeps keep eps at its starting value: drawn from the random first topics (one
@@ -555,9 +594,9 @@ def init_state(hyper: Hyper, batch: Batch, generator: torch.Generator, lda_sweep
                                              dtype=torch.float64, device=dev)
                                   if hyper.use_objects else None),
                          log_phi12=log_phi12,
-                         eps=(None if not hyper.chain else eps if eps is not None
-                              else torch.tensor(hyper.switch_prob, dtype=torch.float64,
-                                                device=dev)))
+                         eps=_switch(hyper.chain, eps, hyper, dev),
+                         eps2=_switch(hyper.use_objects and hyper.object_chain, eps2, hyper,
+                                      dev))
     if fixed:
         # start from the word likelihoods under the fixed globals
         state = sample_z1(lda, state, batch, generator)
@@ -586,6 +625,14 @@ def init_state(hyper: Hyper, batch: Batch, generator: torch.Generator, lda_sweep
             time = _tm.estimate_tables(stats, hyper.time_pseudo_count, hyper.time_var_floor)
         state = state.replace(time=time, time_stats=stats)
     return state
+
+
+def _switch(on: bool, given: torch.Tensor | None, hyper: Hyper, dev) -> torch.Tensor | None:
+    """A chain's starting switch probability: ``given`` (fixed globals) or ``switch_prob``."""
+    if not on:
+        return None
+    return given if given is not None else torch.tensor(hyper.switch_prob, dtype=torch.float64,
+                                                        device=dev)
 
 
 def z1_full_conditional(hyper: Hyper, state: SamplerState, batch: Batch, i: int) -> torch.Tensor:
@@ -625,7 +672,7 @@ def word_loglik(hyper: Hyper, state: SamplerState, batch: Batch) -> tuple[torch.
 
 def joint_loglik(hyper: Hyper, state: SamplerState, batch: Batch) -> dict[str, torch.Tensor]:
     """Terms of log p(w, z, t, v | globals) of the current state: ``words`` (untempered),
-    ``topics`` (log p(z | pi, eps): the sticky chain's, switch indicators summed out, or the
+    ``topics`` (log p(z | pi, eps): the sticky chains', switch indicators summed out, or the
     independent draws'), ``time`` (tempered), ``prior_v``; ``joint`` is the sampler's target,
     the words tempered by ``word_weight``."""
     m = batch.mask
@@ -639,9 +686,11 @@ def joint_loglik(hyper: Hyper, state: SamplerState, batch: Batch) -> dict[str, t
     if hyper.use_objects and state.log_phi12 is not None:
         z2 = state.z2.clamp_min(0)
         lo = state.log_phi12[state.z1, z2, batch.objects]
-        l2 = state.log_pi2.gather(1, z2)
         total_w = total_w + (lo * batch.has_object).sum()
-        total_z = total_z + (l2 * batch.has_object).sum()
+        if hyper.object_chain:
+            total_z = total_z + _chain.chain_loglik(z2, m, state.log_pi2, state.eps2).sum()
+        else:
+            total_z = total_z + (state.log_pi2.gather(1, z2) * batch.has_object).sum()
     out["words"] = total_w
     out["topics"] = total_z
     if hyper.use_time and state.time is not None:

@@ -32,6 +32,9 @@ class Hyper:
     exponent tau of every word likelihood (1: untempered).
     ``object_sharing``: concentration lambda of the shared object-topic base measure in the
     prior of phi12[k, p] (0: the paper's symmetric Dirichlet alone).
+    ``object_chain``: the object-topics form a sticky chain of their own over each video's
+    clips (switch probability eps2, same prior and starting value as eps), sampled in one block
+    given z1; needs ``z1_objects="conditional"``.
     """
 
     n_action_topics: int
@@ -61,6 +64,7 @@ class Hyper:
     z1_objects: str = "conditional"
     word_weight: float = 1.0
     object_sharing: float = 0.0
+    object_chain: bool = False
 
     @property
     def v_dims(self) -> int:
@@ -142,7 +146,9 @@ class SamplerState:
     z1 : (V, C) int64
         Action-topics (0 in padding).
     z2 : (V, C) int64
-        Object-topics, -1 where the clip has no object-word (z2 is then marginalised out).
+        Object-topics, -1 where the clip has no object-word (z2 is then marginalised out);
+        with the object chain (``Hyper.object_chain``) every real clip holds one (a clip
+        without an object-word emits nothing) and -1 is padding.
     v : (V, D) float64 or None
         Stick-breaking vectors (``use_correlation``).
     log_pi1 : (V, K) float64
@@ -159,6 +165,8 @@ class SamplerState:
         video's temporal weight; accumulated during the z1 scan, read by the moment step.
     eps : () float64 or None
         Switch probability of the sticky chain (``Hyper.chain``).
+    eps2 : () float64 or None
+        Switch probability of the object-topic chain (``Hyper.object_chain``).
     log_base12 : (P, No) float64 or None
         log of the shared object-topic base measure m_p (``Hyper.object_sharing`` > 0): the
         prior of phi12[k, p] is Dirichlet(beta12 + lambda m_p).
@@ -176,6 +184,7 @@ class SamplerState:
     time: TimeTables | None = None
     time_stats: torch.Tensor | None = None
     eps: torch.Tensor | None = None
+    eps2: torch.Tensor | None = None
     log_base12: torch.Tensor | None = None
 
     def replace(self, **changes) -> SamplerState:

@@ -128,6 +128,13 @@ class TopicModelSpec:
         of object-topic p pooled over action-topics (re-estimated each sweep, like Sigma), so an
         object-topic means the same objects under every action-topic; 0: the paper's symmetric
         Dirichlet(beta12).
+    object_chain : bool
+        The object-topics of a video form a sticky chain of their own (switch probability
+        eps2, with the prior and starting value of eps), each video's sequence drawn in one
+        block given the action-topics (docs/design.md, *Temporal coherence*); needs
+        ``z1_objects = "conditional"`` (z2 can be summed out of the z1 update only while the
+        clips' object-topics are independent). False: every clip draws its object-topic on its
+        own (the paper).
     """
 
     name: str = "wbtm"
@@ -159,6 +166,7 @@ class TopicModelSpec:
     z1_objects: str = "conditional"
     word_temper: str = "none"
     object_sharing: float = 0.0
+    object_chain: bool = False
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -207,7 +215,9 @@ class TrainSpec:
 _COHERENT = dict(sticky_chain=True, z1_objects="marginal", word_temper="clip_overlap",
                  object_sharing=20.0)
 """The temporal-coherence switches (docs/design.md, *Temporal coherence*): the defaults of WBTM
-and CaTM, off in their ``paper=True`` presets and in LDA."""
+and CaTM, off in their ``paper=True`` presets and in LDA. WBTM also chains its object-topics,
+with z1 then updated given z2 (``_OBJECT_CHAIN``); the object switches do nothing in CaTM."""
+_OBJECT_CHAIN = dict(object_chain=True, z1_objects="conditional")
 
 _PRESETS = {
     "wbtm": dict(use_objects=True, use_correlation=True, use_time=True),
@@ -221,14 +231,15 @@ def preset(name: str, paper: bool = False, **overrides) -> TopicModelSpec:
     """The spec of model ``name`` ("wbtm", "catm", "lda") with ``overrides`` applied.
 
     WBTM and CaTM have the temporal-coherence switches on (a sticky action-topic chain sampled
-    in blocks, z2 summed out of the z1 update, words tempered by the clip overlap, object-topics
-    shared across action-topics); ``paper=True`` gives the paper's model (every clip's topic
+    in blocks, words tempered by the clip overlap, object-topics shared across action-topics;
+    WBTM also a sticky object-topic chain, with z1 updated given z2); ``paper=True`` gives the paper's model (every clip's topic
     drawn on its own, as :class:`TopicModelSpec`'s field defaults). LDA is the paper's
     baseline either way (the chain is an option for the ablation: ``sticky_chain=True``).
     """
     if name not in _PRESETS:
         raise ValueError(f"model name: expected one of {MODEL_NAMES}, found {name!r}")
-    coherent = {} if paper or name == "lda" else _COHERENT
+    coherent = ({} if paper or name == "lda"
+                else {**_COHERENT, **_OBJECT_CHAIN} if name == "wbtm" else _COHERENT)
     return replace(TopicModelSpec(name=name, **_PRESETS[name], **coherent), **overrides)
 
 
@@ -268,6 +279,9 @@ def validate_spec(spec: TopicModelSpec) -> None:
     _check(spec.mh_rw_scale > 0, f"model.mh_rw_scale: expected > 0, found {spec.mh_rw_scale}")
     _check(0 < spec.switch_prob <= 1, f"model.switch_prob: expected in (0, 1], "
                                       f"found {spec.switch_prob}")
+    _check(not (spec.use_objects and spec.object_chain and spec.z1_objects == "marginal"),
+           "model.object_chain: needs model.z1_objects=conditional (the object-topic is summed "
+           "out of the action-topic update only while clips draw it independently)")
     for f in ("switch_prior_a", "switch_prior_b"):
         _check(getattr(spec, f) > 0, f"model.{f}: expected > 0, found {getattr(spec, f)}")
     _check(spec.z1_objects in Z1_OBJECTS, f"model.z1_objects: expected one of {Z1_OBJECTS}, "

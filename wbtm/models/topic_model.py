@@ -106,6 +106,20 @@ def _fingerprint(corpus: Corpus) -> dict:
             "n_object_words": corpus.n_object_words, "sha1": h.hexdigest()}
 
 
+def _post_burn_in_mean(history: list[dict], burn_in: int, key: str,
+                       last: torch.Tensor | None) -> float | None:
+    """A chain's switch probability for inference: its mean over the post-burn-in sweeps (the
+    last value when none was logged; None without that chain)."""
+    if last is None:
+        return None
+    vals = [r[key] for r in history[burn_in:] if key in r]
+    return float(np.mean(vals)) if vals else float(last)
+
+
+def _scalar(value: float | None, dev) -> torch.Tensor | None:
+    return None if value is None else torch.tensor(value, dtype=torch.float64, device=dev)
+
+
 def _correlation(sigma: np.ndarray) -> np.ndarray:
     s = np.sqrt(np.clip(np.diag(sigma), 1e-300, None))
     return sigma / s[:, None] / s[None, :]
@@ -130,6 +144,9 @@ class TopicModel:
     pair_mass_ : (K, P) (or (K, 1) without objects) float64: fraction of training clips per
         topic pair, averaged over post-burn-in sweeps.
     n_human_words_, n_object_words_ : int
+    switch_prob_, object_switch_prob_ : float or None
+        The chains' switch probabilities (eps, eps2) averaged over the post-burn-in sweeps,
+        used by inference; None without that chain.
     sweeps_done_ : int
     history_ : list of dict (one row per sweep)
     assignments_ : list of Assignment of the training corpus (last sweep's topics)
@@ -183,7 +200,8 @@ class TopicModel:
                      chain=s.sticky_chain, switch_prob=s.switch_prob,
                      switch_prior_a=s.switch_prior_a, switch_prior_b=s.switch_prior_b,
                      sample_switch=s.sample_switch, z1_objects=s.z1_objects,
-                     word_weight=tau, object_sharing=s.object_sharing if s.use_objects else 0.0)
+                     word_weight=tau, object_sharing=s.object_sharing if s.use_objects else 0.0,
+                     object_chain=s.object_chain and s.use_objects)
 
     def _device(self) -> torch.device:
         dev = torch.device(self.train_spec.device)
@@ -364,6 +382,11 @@ class TopicModel:
         if hyper.use_correlation:
             row["mh/accept_independence"] = info.accept_independence
             row["mh/accept_random_walk"] = info.accept_random_walk
+        if hyper.object_chain:
+            row["chain/object_switch_prob"] = float(state.eps2)
+            row["chain/object_segments_per_video"] = float(
+                ((state.z2[:, 1:] != state.z2[:, :-1]) & batch.mask[:, 1:]).sum()
+                / batch.n_videos) + 1.0
         if hyper.chain:
             row["chain/switch_prob"] = float(state.eps)
             row["chain/accept"] = info.accept_chain
@@ -412,10 +435,10 @@ class TopicModel:
         self.sigma_ = state.sigma
         self.time_ = state.time
         self.word_weight_ = tau
-        eps = [r["chain/switch_prob"] for r in history[self.train_spec.burn_in:]
-               if "chain/switch_prob" in r]
-        self.switch_prob_ = (None if state.eps is None
-                             else float(np.mean(eps)) if eps else float(state.eps))
+        self.switch_prob_ = _post_burn_in_mean(history, self.train_spec.burn_in,
+                                               "chain/switch_prob", state.eps)
+        self.object_switch_prob_ = _post_burn_in_mean(history, self.train_spec.burn_in,
+                                                      "chain/object_switch_prob", state.eps2)
         self.sweeps_done_ = max(self.train_spec.n_sweeps, int(history[-1]["step"])
                                 if history else 0)
         self.history_ = history
@@ -442,8 +465,8 @@ class TopicModel:
         state = gibbs.init_state(hyper, batch, gen, self.train_spec.init_lda_sweeps,
                                  log_phi1=mv(self.log_phi1_), log_phi12=mv(self.log_phi12_),
                                  mu=mv(self.mu_), sigma=mv(self.sigma_), time=time,
-                                 eps=None if self.switch_prob_ is None else torch.tensor(
-                                     self.switch_prob_, dtype=torch.float64, device=dev))
+                                 eps=_scalar(self.switch_prob_, dev),
+                                 eps2=_scalar(self.object_switch_prob_, dev))
         return hyper, batch, gen, state
 
     def _sample(self, corpus: Corpus):
@@ -598,7 +621,7 @@ class TopicModel:
                 "train": self.train_spec.to_dict(), "n_human_words": self.n_human_words_,
                 "n_object_words": self.n_object_words_, "sweeps_done": self.sweeps_done_,
                 "word_weight": self.word_weight_, "switch_prob": self.switch_prob_,
-                "history": self.history_}
+                "object_switch_prob": self.object_switch_prob_, "history": self.history_}
         return save_checkpoint(path, tensors, meta)
 
     @classmethod
@@ -635,6 +658,8 @@ class TopicModel:
         model.word_weight_ = float(meta.get("word_weight", 1.0))
         sp = meta.get("switch_prob")
         model.switch_prob_ = None if sp is None else float(sp)
+        sp2 = meta.get("object_switch_prob")
+        model.object_switch_prob_ = None if sp2 is None else float(sp2)
         model.history_ = list(meta.get("history", []))
         return model
 
