@@ -232,8 +232,9 @@ def preset(name: str, paper: bool = False, **overrides) -> TopicModelSpec:
 
     WBTM and CaTM have the temporal-coherence switches on (a sticky action-topic chain sampled
     in blocks, words tempered by the clip overlap, object-topics shared across action-topics;
-    WBTM also a sticky object-topic chain, with z1 updated given z2); ``paper=True`` gives the paper's model (every clip's topic
-    drawn on its own, as :class:`TopicModelSpec`'s field defaults). LDA is the paper's
+    WBTM also a sticky object-topic chain, with z1 updated given z2); ``paper=True`` gives the
+    paper's model (every clip's topic drawn on its own, as :class:`TopicModelSpec`'s field
+    defaults). LDA is the paper's
     baseline either way (the chain is an option for the ablation: ``sticky_chain=True``).
     """
     if name not in _PRESETS:
