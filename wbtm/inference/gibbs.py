@@ -350,6 +350,8 @@ def sample_z1(hyper: Hyper, state: SamplerState, batch: Batch,
     and, with time, the tempered pair statistics of the new z1 (``state.time_stats``)."""
     if hyper.chain:
         return sample_z1_chain(hyper, state, batch, generator)[0]
+    if state.video_time_stats is not None:  # only the chain block keeps them current
+        state = state.replace(video_time_stats=None)
     V, C = batch.n_videos, batch.n_positions
     K = hyper.n_action_topics
     dev = batch.human.device
@@ -463,16 +465,18 @@ def sample_z1_chain(hyper: Hyper, state: SamplerState, batch: Batch,
                                u.transpose(0, 1)).T.contiguous()
     del alpha
     if not hyper.use_time:
-        return state.replace(z1=z), None
+        return state.replace(z1=z, video_time_stats=None), None
     st_new = video_time_statistics(hyper, z, batch)
-    st_old = video_time_statistics(hyper, state.z1, batch)
+    st_old = state.video_time_stats
+    if st_old is None:
+        st_old = video_time_statistics(hyper, state.z1, batch)
     norm = hyper.time_normalise
     log_a = _tm.time_loglik(st_new, state.time, norm) - _tm.time_loglik(st_old, state.time, norm)
     u2 = torch.rand(V, dtype=torch.float64, device=dev, generator=generator)
     acc = torch.log(u2) < log_a
     z = torch.where(acc[:, None], z, state.z1)
     st = torch.where(acc[:, None, None, None], st_new, st_old)
-    return state.replace(z1=z, time_stats=st.sum(0)), acc
+    return state.replace(z1=z, time_stats=st.sum(0), video_time_stats=st), acc
 
 
 def sample_z2(hyper: Hyper, state: SamplerState, batch: Batch,

@@ -163,6 +163,9 @@ class SamplerState:
         Pair statistics of the current z1 (see
         :func:`wbtm.inference.time_model.pair_statistics`) summed over videos with each
         video's temporal weight; accumulated during the z1 scan, read by the moment step.
+    video_time_stats : (V, K, K, 3) float64 or None
+        The same per video, kept by the chain block for its next Metropolis-Hastings ratio
+        (None until the first block with the time term).
     eps : () float64 or None
         Switch probability of the sticky chain (``Hyper.chain``).
     eps2 : () float64 or None
@@ -183,6 +186,7 @@ class SamplerState:
     sigma: torch.Tensor | None = None
     time: TimeTables | None = None
     time_stats: torch.Tensor | None = None
+    video_time_stats: torch.Tensor | None = None
     eps: torch.Tensor | None = None
     eps2: torch.Tensor | None = None
     log_base12: torch.Tensor | None = None
