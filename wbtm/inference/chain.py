@@ -1,5 +1,6 @@
-"""The sticky action-topic chain: forward filtering and backward sampling of each video's whole
-topic sequence, batched over padded videos, and the switch statistics of the chain.
+"""The sticky topic chains (action-topics; in WBTM also object-topics, given the action-topics):
+forward filtering and backward sampling of each video's whole topic sequence, batched over
+padded videos, and the switch statistics of a chain.
 
 The chain (a hidden topic Markov model, Gruber, Rosen-Zvi and Weiss, AISTATS 2007): the first
 clip of video d draws its topic from pi_d; every later clip keeps the previous clip's topic with
