@@ -117,7 +117,7 @@ class TopicModelSpec:
     z1_objects : str
         ``"marginal"``: the action-topic update sums the object-topic out (sum_p pi2_dp
         phi12[k, p, wo]) and z2 is drawn given the new z1; ``"conditional"``: the paper's
-        update given the clip's current z2.
+        update given the clip's current z2 (WBTM's default, with ``object_chain``).
     word_temper : str
         ``"clip_overlap"``: every word likelihood is raised to tau = step / clip length (the
         share of a clip's frames it does not share with the next; 1/20 for 20-frame clips at
