@@ -44,7 +44,7 @@ def word_counts(human: torch.Tensor, objects: torch.Tensor, mask: torch.Tensor,
     """N1 (K, Nw): human-words per action-topic; N12 (K, P, No): object-words per topic pair
     (None when ``n_object_words`` is 0). float64."""
     K, P, Nw, No = n_topics, n_object_topics, n_human_words, n_object_words
-    n1 = _bincount_where(z1 * Nw + human, mask, K * Nw).reshape(K, Nw)
+    n1 = _bincount_where(torch.add(human, z1, alpha=Nw), mask, K * Nw).reshape(K, Nw)
     if No == 0 or P == 0:
         return n1, None
     n12 = _bincount_where((z1 * P + z2.clamp_min(0)) * No + objects, has_object, K * P * No)
@@ -53,16 +53,18 @@ def word_counts(human: torch.Tensor, objects: torch.Tensor, mask: torch.Tensor,
 
 def _bincount_where(idx: torch.Tensor, keep: torch.Tensor, n: int) -> torch.Tensor:
     """float64 counts of ``idx[keep]`` in [0, n): the dropped entries go to an extra bin
-    (cheaper than gathering the kept ones)."""
-    idx = idx.masked_fill(~keep, n).reshape(-1)
-    return torch.bincount(idx, minlength=n + 1)[:n].to(torch.float64)
+    (cheaper than gathering the kept ones; ``idx`` may be overwritten)."""
+    if not bool(keep.all()):
+        idx = idx.masked_fill_(~keep, n)
+    return torch.bincount(idx.reshape(-1), minlength=n + 1)[:n].to(torch.float64)
 
 
 def topic_counts(z: torch.Tensor, valid: torch.Tensor, n_topics: int) -> torch.Tensor:
-    """(V, K) float64: how many valid clips of each video have each topic."""
+    """(V, K) float64: how many valid clips of each video have each topic (``z`` in [0, K)
+    wherever ``valid``)."""
     V = z.shape[0]
-    out = torch.zeros(V, n_topics, dtype=torch.float64, device=z.device)
-    return out.scatter_add_(1, z.clamp_min(0), valid.to(torch.float64))
+    offset = torch.arange(V, device=z.device)[:, None] * n_topics
+    return _bincount_where(z + offset, valid, V * n_topics).view(V, n_topics)
 
 
 def gaussian_moments(v: torch.Tensor, reg: float) -> tuple[torch.Tensor, torch.Tensor]:
