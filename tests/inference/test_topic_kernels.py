@@ -60,3 +60,14 @@ def test_word_counts_skip_padding_and_missing_objects():
     want[1, 0, 1] = 1
     want[1, 0, 0] = 1
     assert np.array_equal(n12.numpy(), want)
+
+
+def test_topic_counts_hand_worked_with_padding_and_all_kept():
+    """Per-video topic counts of the valid clips: a padded clip and an object-less clip
+    (z2 = -1 there) are not counted; with every clip valid, every clip is."""
+    z = torch.tensor([[0, 2, 2, 1], [1, 1, -1, 0]])
+    valid = torch.tensor([[True, True, True, False], [True, True, False, True]])
+    assert moments.topic_counts(z, valid, 3).tolist() == [[1, 0, 2], [1, 2, 0]]
+    full = torch.tensor([[0, 2, 2, 1], [1, 1, 0, 0]])
+    assert moments.topic_counts(full, torch.ones(2, 4, dtype=torch.bool), 3).tolist() == [
+        [1, 1, 2], [2, 2, 0]]
