@@ -116,6 +116,11 @@ def _post_burn_in_mean(history: list[dict], burn_in: int, key: str,
     return float(np.mean(vals)) if vals else float(last)
 
 
+def _runs_per_video(z: torch.Tensor, batch: Batch) -> float:
+    """Mean number of runs of equal topics per video (topic changes between real clips + 1)."""
+    return float(((z[:, 1:] != z[:, :-1]) & batch.mask[:, 1:]).sum() / batch.n_videos) + 1.0
+
+
 def _scalar(value: float | None, dev) -> torch.Tensor | None:
     return None if value is None else torch.tensor(value, dtype=torch.float64, device=dev)
 
@@ -384,15 +389,11 @@ class TopicModel:
             row["mh/accept_random_walk"] = info.accept_random_walk
         if hyper.object_chain:
             row["chain/object_switch_prob"] = float(state.eps2)
-            row["chain/object_segments_per_video"] = float(
-                ((state.z2[:, 1:] != state.z2[:, :-1]) & batch.mask[:, 1:]).sum()
-                / batch.n_videos) + 1.0
+            row["chain/object_segments_per_video"] = _runs_per_video(state.z2, batch)
         if hyper.chain:
             row["chain/switch_prob"] = float(state.eps)
             row["chain/accept"] = info.accept_chain
-            row["chain/segments_per_video"] = float(
-                ((state.z1[:, 1:] != state.z1[:, :-1]) & batch.mask[:, 1:]).sum()
-                / batch.n_videos) + 1.0
+            row["chain/segments_per_video"] = _runs_per_video(state.z1, batch)
         sizes = torch.bincount(state.z1[batch.mask], minlength=hyper.n_action_topics)
         frac = (sizes.to(torch.float64) / max(1, int(batch.mask.sum()))).tolist()
         row["topics/active"] = float(sum(1 for f in frac if f > 0))
