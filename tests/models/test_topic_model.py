@@ -282,8 +282,24 @@ def test_monitor_writes_tensorboard(tmp_path):
     assert list((tmp_path / "tb").rglob("events.out.tfevents*"))
     keys = set(mon.history[-1])
     assert {"loglik/joint", "loglik/per_word", "loglik/time", "mh/accept_independence",
-            "topic_size/k00"} <= keys
+            "topic_size/k00", "chain/switch_prob", "chain/segments_per_video",
+            "chain/object_switch_prob", "chain/object_segments_per_video"} <= keys
     assert len(mon.history) == QUICK.n_sweeps
+
+
+def test_object_chain_switch_probability_is_learned_saved_and_checked(tmp_path):
+    """WBTM's object chain: eps2 is the post-burn-in mean of its logged values, survives
+    save / load, and the spec refuses it with z2 summed out of the z1 update."""
+    spec, corpus, _ = small()
+    model = TopicModel(spec, QUICK).fit(corpus)
+    logged = [r["chain/object_switch_prob"] for r in model.history_[QUICK.burn_in:]]
+    assert model.object_switch_prob_ == pytest.approx(float(np.mean(logged)), rel=1e-12)
+    assert model.object_switch_prob_ != spec.switch_prob
+    loaded = TopicModel.load(model.save(tmp_path / "m.pt"))
+    assert loaded.object_switch_prob_ == model.object_switch_prob_
+    assert TopicModel(preset("catm"), QUICK).spec.object_chain is False
+    with pytest.raises(ValueError, match="model.object_chain: needs model.z1_objects"):
+        TopicModel(replace(spec, z1_objects="marginal"), QUICK).fit(corpus)
 
 
 def test_planted_recovery_wbtm_beats_lda():
