@@ -12,6 +12,7 @@ include_video_ends: false    # also insert before the first / after the last seg
 min_run_clips: 1             # merge shorter runs into a neighbour first (1: never)
 calibration: pseudo          # pseudo (pseudo-forgotten training queries, no labels) | labelled (paper)
 forgotten_share: 0.5         # expected share of activities with a forgotten action
+train_forgotten_share: 0.0   # expected share of training videos with a forgotten action themselves
 presence_range: [0.2, 0.8]   # topics present in this share of training videos can be forgotten
 threshold_videos: forgotten  # calibration=labelled: forgotten | all training videos
 locate:

@@ -15,6 +15,7 @@ from wbtm.detection.calibration import (
     labelled_accuracy,
     pseudo_calibration,
     pseudo_queries,
+    weighted_accuracy,
 )
 from wbtm.detection.detector import Detector
 from wbtm.detection.ranking import learn_structure
@@ -70,6 +71,33 @@ def test_weighted_threshold_takes_the_middle_of_the_last_best_run():
     # plain accuracy keeps the paper's rule: the largest of the best thresholds
     assert choose_threshold([1.0, 2.0], [True, True], [True, True]) == 1.0
     assert math.isinf(choose_threshold([None, float("nan")], [True, True], [True, True]))
+
+
+def test_weighted_accuracy_corrects_false_alarms_for_forgetful_training_videos():
+    # 4 forgotten queries: 3 claim (2 rightly); 4 untouched: 2 claim. recall 2/4, claim rates
+    # R = 3/4 and c = 2/4
+    claim = [True, True, True, False, True, True, False, False]
+    ok = [True, False, True, False, False, False, False, False]
+    forgot = [True] * 4 + [False] * 4
+    # no contamination: false alarms c = 0.5, accuracy 0.5 * 0.5 + 0.5 * 0.5
+    assert weighted_accuracy(claim, ok, forgot, 0.5) == pytest.approx((0.5, 0.5, 0.5))
+    # pi = 0.2: false alarms (0.5 - 0.2 * 0.75) / 0.8 = 0.4375; accuracy 0.25 + 0.5 * 0.5625
+    assert weighted_accuracy(claim, ok, forgot, 0.5, 0.2) == pytest.approx((0.53125, 0.5,
+                                                                           0.4375))
+    # pi = 0.9: (0.5 - 0.675) / 0.1 < 0, clipped to no false alarm
+    assert weighted_accuracy(claim, ok, forgot, 0.5, 0.9)[2] == 0.0
+
+
+def test_contamination_lowers_the_threshold_to_the_forgetful_training_videos():
+    # positives right at 1.5, 2.5, 3; untouched videos at 0, 0 and two (forgetful) at 2.
+    # pi = 0: thresholds 0.75 / 1.75 / 2.25 / 2.75 / inf give 0.75, 0.583, 0.833, 0.667, 0.5
+    # -> 2.25. pi = 0.5: at 0.75 c = 0.5, R = 1 -> no false alarm, accuracy 1.0; at 1.75
+    # (0.5 - 0.5 * 2/3) / 0.5 = 1/3 -> 0.667; at 2.25 0.833 -> 0.75
+    scores = [1.5, 2.5, 3.0, 0.0, 0.0, 2.0, 2.0]
+    ok = [True, True, True, False, False, False, False]
+    forgot = [True, True, True, False, False, False, False]
+    assert choose_threshold(scores, ok, forgot, 0.5) == pytest.approx(2.25)
+    assert choose_threshold(scores, ok, forgot, 0.5, 0.5) == pytest.approx(0.75)
 
 
 SPLIT = [doc(f"full{i}", [1, 2, 3]) for i in range(3)] + [doc(f"other{i}", [1, 4, 3])

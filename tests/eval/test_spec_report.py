@@ -82,6 +82,8 @@ def test_overrides_and_validation():
         DetectSpec(ranking="paper")  # claim_score presence needs the structure
     with pytest.raises(ValueError, match="detect.forgotten_share"):
         DetectSpec(forgotten_share=1.0)
+    with pytest.raises(ValueError, match="detect.train_forgotten_share"):
+        DetectSpec(train_forgotten_share=1.0)
     with pytest.raises(ValueError, match="detect.presence_range"):
         DetectSpec(presence_range=(0.9, 0.1))
     with pytest.raises(Exception, match="unknown_key"):

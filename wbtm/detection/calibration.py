@@ -40,7 +40,8 @@ from wbtm.models.base import Assignment, Estimator
 
 __all__ = ["FORGOTTEN_FRACTION", "VideoTruth", "Calibration", "threshold_for_json",
            "forgotten_correct",
-           "retrieved_labels", "choose_threshold", "labelled_threshold", "cut_run",
+           "retrieved_labels", "weighted_accuracy", "choose_threshold", "labelled_threshold",
+           "cut_run",
            "pseudo_queries", "pseudo_calibration", "labelled_accuracy"]
 
 FORGOTTEN_FRACTION = 0.5
@@ -67,7 +68,9 @@ class Calibration:
     to choose on: -inf, claim whenever there is a candidate). ``n_positive`` / ``n_negative``:
     pseudo-forgotten queries and untouched videos (labelled: forgotten and full videos);
     ``accuracy``: the weighted accuracy reached on them; ``recall`` / ``false_alarms``: the
-    share of positives claimed correctly and of negatives claimed at the threshold.
+    share of positives claimed correctly and of negatives claimed at the threshold (pseudo:
+    the false alarms corrected for the share of training videos that have a forgotten action
+    themselves, :func:`weighted_accuracy`).
     """
 
     threshold: float
@@ -124,11 +127,33 @@ def retrieved_labels(bank: SegmentBank, det: Detection) -> np.ndarray | None:
     return bank.frame_labels(det.video, det.start, det.end)
 
 
+def weighted_accuracy(claim: np.ndarray, ok: np.ndarray, forgot: np.ndarray, weight: float,
+                      contamination: float = 0.0) -> tuple[float, float, float]:
+    """(accuracy, recall, false alarms) of claims on forgotten and untouched queries.
+
+    ``recall``: the share of forgotten queries claimed rightly (``claim`` and ``ok``).
+    ``false alarms``: the share of untouched queries that are truly full and claim, estimated
+    as ``(c - pi R) / (1 - pi)`` clipped to [0, 1]: c is the share of untouched queries that
+    claim wrongly (``claim`` and not ``ok``), R the share of forgotten queries that claim
+    (rightly or not), pi = ``contamination`` the share of untouched queries that in truth have
+    a forgotten action (a training video can be one; it claims as the forgotten queries do,
+    and that claim is no false alarm). pi = 0 gives c. ``accuracy = weight * recall + (1 -
+    weight) * (1 - false alarms)``; an empty group counts 0.
+    """
+    claim, ok, forgot = (np.asarray(x, dtype=bool) for x in (claim, ok, forgot))
+    recall = float(np.mean(claim[forgot] & ok[forgot])) if forgot.any() else 0.0
+    c = float(np.mean(claim[~forgot] & ~ok[~forgot])) if (~forgot).any() else 0.0
+    r = float(np.mean(claim[forgot])) if forgot.any() else 0.0
+    false = min(1.0, max(0.0, (c - contamination * r) / (1.0 - contamination)))
+    return weight * recall + (1.0 - weight) * (1.0 - false), recall, false
+
+
 def choose_threshold(
     scores: Sequence[float | None],
     correct_if_claimed: Sequence[bool],
     is_forgotten: Sequence[bool],
     forgotten_weight: float | None = None,
+    contamination: float = 0.0,
 ) -> float:
     """The threshold maximising the accuracy of claiming on the given (training) queries.
 
@@ -136,7 +161,8 @@ def choose_threshold(
     candidate, score None or NaN, always claims none). Claiming is correct when
     ``correct_if_claimed``; claiming none is correct for a query without one (``is_forgotten``
     False). The accuracy is the plain share of correct queries, or, with ``forgotten_weight``
-    w, w times the share on forgotten queries plus (1 - w) times the share on the others.
+    w, w times the share on forgotten queries plus (1 - w) times the share on the others, the
+    latter corrected for ``contamination`` (:func:`weighted_accuracy`).
     Thresholds tried: the lowest score (claim every query with a score), the midpoints between
     consecutive distinct scores, and +inf (claim none). Among equally good thresholds: the
     largest (plain accuracy: on forgotten videos only, the paper's choice, this is the most
@@ -161,13 +187,10 @@ def choose_threshold(
     accs = []
     for t in cands:
         claim = finite & (s >= t)
-        right = np.where(claim, ok, ~forgot)
         if forgotten_weight is None:
-            accs.append(float(np.mean(right)))
+            accs.append(float(np.mean(np.where(claim, ok, ~forgot))))
         else:
-            pos = float(np.mean(right[forgot])) if forgot.any() else 0.0
-            neg = float(np.mean(right[~forgot])) if (~forgot).any() else 0.0
-            accs.append(forgotten_weight * pos + (1.0 - forgotten_weight) * neg)
+            accs.append(weighted_accuracy(claim, ok, forgot, forgotten_weight, contamination)[0])
     accs = np.array(accs)
     best = np.flatnonzero(accs >= accs.max() - 1e-12)
     if forgotten_weight is None:
@@ -307,12 +330,11 @@ def pseudo_calibration(documents: Sequence[Document], assignments: Sequence[Assi
         ok = [d.action_topic == k for d, (_, _, k) in zip(pos, queries, strict=True)] \
             + [False] * len(neg)
         forgot = [True] * len(pos) + [False] * len(neg)
-        t = choose_threshold(scores, ok, forgot, spec.forgotten_share)
+        t = choose_threshold(scores, ok, forgot, spec.forgotten_share,
+                             spec.train_forgotten_share)
         claim = [d.score is not None and d.score >= t for d in pos + neg]
-        recall = float(np.mean([c and o for c, o in zip(claim[:len(pos)], ok, strict=False)])) \
-            if pos else 0.0
-        false = float(np.mean(claim[len(pos):])) if neg else 0.0
-        acc = spec.forgotten_share * recall + (1 - spec.forgotten_share) * (1 - false)
+        acc, recall, false = weighted_accuracy(claim, ok, forgot, spec.forgotten_share,
+                                               spec.train_forgotten_share)
         if best is None or acc > best[0] + 1e-12:
             best = (acc, Calibration(t, w, "pseudo", len(pos), len(neg), acc, recall, false), neg)
     return best[1], best[2]

@@ -60,6 +60,12 @@ class DetectSpec:
     forgotten_share : float
         Expected share of activities with a forgotten action: the weight of the
         pseudo-forgotten queries against the untouched videos in the calibration's accuracy.
+    train_forgotten_share : float
+        Expected share of the *training* videos that have a forgotten action themselves (a
+        person recording their routine forgets on some days): the pseudo calibration counts
+        their claims as forgotten queries' claims, not as false alarms
+        (:func:`wbtm.detection.calibration.weighted_accuracy`). 0: every training video is
+        normal.
     presence_range : tuple of float
         A topic is deleted to make a pseudo-forgotten query only when it is present in this
         share range of training videos (the ones a person can forget).
@@ -81,6 +87,7 @@ class DetectSpec:
     min_run_clips: int = 1
     calibration: str = "pseudo"
     forgotten_share: float = 0.5
+    train_forgotten_share: float = 0.0
     presence_range: tuple[float, float] = (0.2, 0.8)
     threshold_videos: str = "forgotten"
     locate: LocateSpec = field(default_factory=LocateSpec)
@@ -105,6 +112,9 @@ class DetectSpec:
         if not 0 < self.forgotten_share < 1:
             raise ValueError(f"detect.forgotten_share: expected in (0, 1), found "
                              f"{self.forgotten_share}")
+        if not 0 <= self.train_forgotten_share < 1:
+            raise ValueError(f"detect.train_forgotten_share: expected in [0, 1), found "
+                             f"{self.train_forgotten_share}")
         lo, hi = self.presence_range if len(self.presence_range) == 2 else (-1.0, -1.0)
         if not 0 <= lo <= hi <= 1:
             raise ValueError(f"detect.presence_range: expected [lo, hi] in [0, 1], found "
