@@ -153,9 +153,9 @@ def _draw_product(factors: list[tuple[torch.Tensor, torch.Tensor]], log_prior: t
     space.
 
     With one factor whose table is small next to the clips (the LDA sweep), the cumulative
-    sums over topics of prior_d[k] T[i, k] are made once per (video, table row), one
-    contiguous row each (summed in float64 and rounded once), and each clip gathers its row
-    and counts the sums at or below its threshold.
+    sums over topics of prior_d[k] T[i, k] are made once per (video, table row), topic-major
+    (one plane per topic, summed in float64 and rounded once, as a CPU cumsum does), and each
+    clip gathers its column and counts the sums at or below its threshold.
 
     Parameters
     ----------
@@ -175,21 +175,23 @@ def _draw_product(factors: list[tuple[torch.Tensor, torch.Tensor]], log_prior: t
     scaled = [torch.exp(t - t.amax(-1, keepdim=True)).to(dtype) for t, _ in factors]
     R = scaled[0].shape[0]
     if len(factors) == 1 and R <= C:
-        # sums[v * R + r, k] = sum_{j <= k} prior[v, j] table[r, j], each product in dtype,
-        # summed in float64 and rounded once; one contiguous row per (video, table row), so a
-        # clip gathers one row
-        prod = prior.contiguous()[:, None, :] * scaled[0].contiguous()[None, :, :]
-        sums = prod.to(torch.float64).cumsum_(-1).to(dtype).view(V * R, K)
+        # planes[k, v * R + r] = sum_{j <= k} prior[v, j] table[r, j]
+        planes = torch.empty(K, V * R, dtype=dtype, device=u.device)
+        acc = torch.zeros(V, R, dtype=torch.float64, device=u.device)
+        pt, tt = prior.T.contiguous(), scaled[0].T.contiguous()
+        for k in range(K):
+            acc.add_(torch.outer(pt[k], tt[k]))
+            planes[k].copy_(acc.view(-1))
         rows = (torch.arange(V, device=u.device)[:, None] * R + factors[0][1]).reshape(-1)
         uu = u.reshape(-1).to(dtype)
         z = torch.empty(V * C, dtype=torch.int64, device=u.device)
         count_dtype = torch.uint8 if K <= 256 else torch.int64
-        for s in range(0, V * C, _CHUNK):  # chunks of clips whose rows stay in cache
-            w = sums.index_select(0, rows[s:s + _CHUNK])                  # (chunk, K)
-            below = w[:, :-1] <= (uu[s:s + _CHUNK] * w[:, -1])[:, None]
-            z[s:s + _CHUNK] = below.view(torch.uint8).sum(1, dtype=count_dtype)
+        for s in range(0, V * C, _CHUNK):  # chunks of clips whose columns stay in cache
+            w = planes.index_select(1, rows[s:s + _CHUNK])                # (K, chunk)
+            below = w[:-1] <= uu[s:s + _CHUNK] * w[-1]
+            z[s:s + _CHUNK] = below.view(torch.uint8).sum(0, dtype=count_dtype)
         z = z.view(V, C)  # at most K - 1: the last sum is never compared
-        under = ~(sums[:, -1] > torch.finfo(dtype).tiny * 1e8)
+        under = ~(planes[-1] > torch.finfo(dtype).tiny * 1e8)
         bad = (under[rows].view(V, C) if bool(under.any())
                else torch.zeros(V, C, dtype=torch.bool, device=u.device))
     else:
