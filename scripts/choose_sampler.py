@@ -26,8 +26,10 @@ from pathlib import Path
 import numpy as np
 import torch
 
-# (method, paper, overrides): the single changes on top of the paper's model; "all" is the
-# default preset (every temporal-coherence switch on, docs/design.md)
+# (method, paper, overrides): the single changes on top of the paper's model (c = 1, as the
+# paper's sampler was chosen); "all" is the default preset (every temporal-coherence switch on,
+# c = 0.3, docs/design.md); "(c=1)" marks the rows measured before c was chosen, at c = 1
+_C1 = {"temporal_weight": 1.0}
 CONFIGS = {
     "paper": ("wbtm", True, {}),
     "marginal": ("wbtm", True, {"z1_objects": "marginal"}),
@@ -36,14 +38,21 @@ CONFIGS = {
     "chain": ("wbtm", True, {"sticky_chain": True}),
     "chain+temper": ("wbtm", True, {"sticky_chain": True, "word_temper": "clip_overlap"}),
     "all": ("wbtm", False, {}),
-    "all, z2 summed out, no object chain": ("wbtm", False, {"object_chain": False,
-                                                          "z1_objects": "marginal"}),
-    "all, no object chain": ("wbtm", False, {"object_chain": False}),
-    "all c=0.3": ("wbtm", False, {"temporal_weight": 0.3}),
+    "all (c=1)": ("wbtm", False, _C1),
+    "all, z2 summed out, no object chain (c=1)": ("wbtm", False, {
+        "object_chain": False, "z1_objects": "marginal", **_C1}),
+    "all, z2 summed out, no object chain, c=0.3": ("wbtm", False, {
+        "object_chain": False, "z1_objects": "marginal"}),
+    "all, no object chain (c=1)": ("wbtm", False, {"object_chain": False, **_C1}),
     "all c=3": ("wbtm", False, {"temporal_weight": 3.0}),
+    "all c=0.1": ("wbtm", False, {"temporal_weight": 0.1}),
+    "all c=0": ("wbtm", False, {"temporal_weight": 0.0}),
+    "all sharing=5 (c=1)": ("wbtm", False, {"object_sharing": 5.0, **_C1}),
+    "all sharing=50 (c=1)": ("wbtm", False, {"object_sharing": 50.0, **_C1}),
     "all eps fixed 0.01": ("wbtm", False, {"sample_switch": False}),
     "catm paper": ("catm", True, {}),
     "catm all": ("catm", False, {}),
+    "catm all (c=1)": ("catm", False, _C1),
 }
 
 

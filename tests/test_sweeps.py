@@ -141,12 +141,12 @@ def test_sweep_k_expands_to_the_documented_grid():
     grid = {tuple(sorted(o for o in job if o != "experiment=sweep_k")) for job in jobs}
     assert grid == {(f"eval.seeds=[{s}]", f"models.wbtm.temporal_weight={w}",
                      f"n_action_topics={k}")
-                    for k in (10, 15, 20, 25) for w in (1.0, 3.0, 10.0) for s in (0, 1, 2)}
+                    for k in (10, 15, 20, 25) for w in (0.3, 1.0, 3.0) for s in (0, 1, 2)}
     for job in (jobs[0], jobs[-1]):  # the overrides reach the specs the app builds
         cfg = _compose("eval", job)
         spec = to_spec(cfg.eval, EvalSpec, "eval")
         wbtm, catm = model_spec(cfg.models.wbtm), model_spec(cfg.models.catm)
-        assert catm.temporal_weight == 1.0  # the temporal weight is WBTM's alone
+        assert catm.temporal_weight == 0.3  # the swept temporal weight is WBTM's alone
         found = {f"eval.seeds=[{spec.seeds[0]}]", f"n_action_topics={cfg.n_action_topics}",
                  f"models.wbtm.temporal_weight={wbtm.temporal_weight}"}
         assert len(spec.seeds) == 1 and found == set(job) - {"experiment=sweep_k"}

@@ -27,5 +27,5 @@ hydra:
   sweeper:
     params:
       n_action_topics: 10,15,20,25
-      models.wbtm.temporal_weight: 1.0,3.0,10.0
+      models.wbtm.temporal_weight: 0.3,1.0,3.0
       eval.seeds: "[0],[1],[2]"

@@ -5,6 +5,7 @@ defaults:
   - catm
   - _self_
 
+temporal_weight: 1.0                # c as chosen for the paper's sampler (docs/design.md)
 sticky_chain: false
 z1_objects: conditional
 word_temper: none

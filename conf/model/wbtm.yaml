@@ -9,7 +9,7 @@ alpha: 0.1
 use_objects: true
 use_correlation: true
 use_time: true
-temporal_weight: 1.0                # c: docs/design.md, *Temporal weight*
+temporal_weight: 0.3                # c: docs/design.md, *Temporal weight*
 temporal_weight_mode: inverse_other_clips   # clip_overlap | inverse_other_clips | constant
 time_pseudo_count: 1.0
 time_var_floor: 0.0001
