@@ -214,9 +214,10 @@ class TrainSpec:
 
 _COHERENT = dict(sticky_chain=True, z1_objects="marginal", word_temper="clip_overlap",
                  object_sharing=20.0, temporal_weight=0.3)
-"""The temporal-coherence switches (docs/design.md, *Temporal coherence*): the defaults of WBTM
-and CaTM, off in their ``paper=True`` presets and in LDA. WBTM also chains its object-topics,
-with z1 then updated given z2 (``_OBJECT_CHAIN``); the object switches do nothing in CaTM."""
+"""The temporal-coherence switches (docs/design.md, *Temporal coherence*) and the time weight
+c = 0.3 chosen with them (*Temporal weight*): the defaults of WBTM and CaTM, off (c = 1) in
+their ``paper=True`` presets and in LDA. WBTM also chains its object-topics, with z1 then
+updated given z2 (``_OBJECT_CHAIN``); the object switches do nothing in CaTM."""
 _OBJECT_CHAIN = dict(object_chain=True, z1_objects="conditional")
 
 _PRESETS = {
