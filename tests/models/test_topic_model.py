@@ -52,6 +52,7 @@ def test_presets_have_temporal_coherence_and_the_paper_model_without():
     for name in ("wbtm", "catm"):
         on, off = preset(name), preset(name, paper=True)
         assert (on.sticky_chain, on.word_temper, on.object_sharing) == (True, "clip_overlap", 20.0)
+        assert (on.temporal_weight, off.temporal_weight) == (0.3, 1.0)  # docs/design.md
         assert (on.object_chain, on.z1_objects) == ((True, "conditional") if name == "wbtm"
                                                     else (False, "marginal"))
         assert off == replace(TopicModelSpec(name=name), use_objects=name == "wbtm")
