@@ -1,12 +1,15 @@
 """How much the clip words of a labelled dataset say about the actions: supervised bounds on its
 TRAINING split, leave-one-video-out. Each training video in turn is decoded with counts taken
 from the other training videos' ground-truth labels (a clip's class is its centre frame's),
-and Frame-Acc is computed as ``wbtm-eval`` computes it, with the class as the topic:
+and Frame-Acc is computed as ``wbtm-eval`` computes it, with the class as the topic (the
+HMMs are :class:`wbtm.eval.supervised.SupervisedHMM`):
 
 * ``word``: each clip gets the class most often seen with its human word (no time, no objects);
 * ``hmm``: a supervised HMM over classes (start and transition counts, human-word emissions),
   decoded by Viterbi;
-* ``hmm+objects``: the same with the clip's object word (or its absence) as a second emission.
+* ``hmm+objects``: the same with the clip's object word (or its absence) as a second emission;
+* ``tempered``: ``hmm+objects`` with the word log-likelihoods weighted by step / clip length, as
+  the topic models weight theirs (what ``wbtm-eval eval.oracle=supervised`` decodes with).
 
 An unsupervised topic model on the same words cannot be expected to pass the supervised HMM:
 when a model's training Frame-Acc (``train_frame_acc`` in ``runs.jsonl``) is near these
@@ -24,53 +27,34 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-PSEUDO_COUNT = 0.1  # added to every count of the supervised tables
-
 
 def bounds(docs, n_human_words: int, n_object_words: int) -> dict[str, float]:
-    """Frame-Acc (0-1) of the three supervised decoders of the module docstring over labelled
+    """Frame-Acc (0-1) of the four supervised decoders of the module docstring over labelled
     documents (``Document.labels`` per frame), each decoded with counts from the others."""
     import numpy as np
-    import torch
 
+    from wbtm.detection.segments import label_assignment
     from wbtm.eval.metrics import frame_accuracy
-    from wbtm.features.corpus import MISSING_WORD
+    from wbtm.eval.supervised import SupervisedHMM
     from wbtm.features.frames import frame_predictions
-    from wbtm.inference.forward_backward import viterbi
-
-    def log_rows(counts):
-        c = counts + PSEUDO_COUNT
-        return np.log(c / c.sum(-1, keepdims=True))
+    from wbtm.models.params import own_frame_share
 
     n_cls = 1 + max(int(np.max(d.labels)) for d in docs)
-    n_ow = n_object_words + 1  # the last symbol: no object word
-    clips = []
-    for d in docs:
-        fr = np.asarray(d.frame_ranges)
-        y = np.asarray(d.labels, dtype=np.int64)[(fr[:, 0] + fr[:, 1] - 1) // 2]
-        ow = (np.full(len(y), MISSING_WORD) if d.object_words is None
-              else np.asarray(d.object_words))
-        clips.append((np.asarray(d.human_words), np.where(ow == MISSING_WORD, n_ow - 1, ow), y))
-    decoded: dict[str, list] = {"word": [], "hmm": [], "hmm+objects": []}
-    for i in range(len(docs)):
-        hw_c = np.zeros((n_cls, n_human_words))
-        ow_c = np.zeros((n_cls, n_ow))
-        tr_c = np.zeros((n_cls, n_cls))
-        st_c = np.zeros(n_cls)
-        for j, (hw, ow, y) in enumerate(clips):
+    classes = [label_assignment(d, n_cls).action_topics for d in docs]
+    tau = float(np.median([own_frame_share(d) for d in docs]))
+    decoded: dict[str, list] = {"word": [], "hmm": [], "hmm+objects": [], "tempered": []}
+    for i, doc in enumerate(docs):
+        others = docs[:i] + docs[i + 1:]
+        word = np.zeros((n_cls, n_human_words))
+        for j, d in enumerate(docs):
             if j != i:
-                np.add.at(hw_c, (y, hw), 1)
-                np.add.at(ow_c, (y, ow), 1)
-                np.add.at(tr_c, (y[:-1], y[1:]), 1)
-                st_c[y[0]] += 1
-        hw, ow, _ = clips[i]
-        decoded["word"].append(hw_c.argmax(0)[hw])
-        log_hw, log_ow = log_rows(hw_c).T[hw], log_rows(ow_c).T[ow]
-        start = torch.from_numpy(log_rows(st_c))
-        trans = torch.from_numpy(log_rows(tr_c))
-        for key, obs in (("hmm", log_hw), ("hmm+objects", log_hw + log_ow)):
-            path, _ = viterbi(start, trans, torch.from_numpy(obs)[None], torch.tensor([len(hw)]))
-            decoded[key].append(path[0].numpy())
+                np.add.at(word, (classes[j], np.asarray(d.human_words)), 1)
+        decoded["word"].append(word.argmax(0)[np.asarray(doc.human_words)])
+        decoded["hmm"].append(SupervisedHMM.fit(others, n_cls, n_human_words).decode(doc))
+        decoded["hmm+objects"].append(
+            SupervisedHMM.fit(others, n_cls, n_human_words, n_object_words).decode(doc))
+        decoded["tempered"].append(
+            SupervisedHMM.fit(others, n_cls, n_human_words, n_object_words, tau).decode(doc))
     labels = [np.asarray(d.labels, dtype=np.int64) for d in docs]
     out = {}
     for key, per_video in decoded.items():
@@ -94,14 +78,14 @@ def main() -> None:
 
     dataset = open_dataset(Path(args.dataset))
     scenes = args.scenes.split(",") if args.scenes else sorted(dataset.scenes)
-    print("| scene | training videos | word | hmm | hmm+objects |")
-    print("|---|---|---|---|---|")
+    print("| scene | training videos | word | hmm | hmm+objects | tempered |")
+    print("|---|---|---|---|---|---|")
     for scene in scenes:
         train = training_split(dataset, scene, cache_path(args.cache))
         docs = list(train.documents)
         acc = bounds(docs, train.n_human_words, train.n_object_words)
         print(f"| {scene} | {len(docs)} | {100 * acc['word']:.1f} | {100 * acc['hmm']:.1f} | "
-              f"{100 * acc['hmm+objects']:.1f} |", flush=True)
+              f"{100 * acc['hmm+objects']:.1f} | {100 * acc['tempered']:.1f} |", flush=True)
 
 
 if __name__ == "__main__":

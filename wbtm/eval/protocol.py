@@ -38,7 +38,7 @@ directory:
     metrics, ``train_frame_acc`` (Frame-Acc of the training split under its own mapping: the
     figure to choose settings on), threshold, calibration and its ``labelled_check``, mapping,
     ``segments_per_video`` (runs of the predicted frame topics, mean over test videos; on
-    oracle segments the no-action frames are left out, as for the truth) beside
+    oracle and supervised segments the no-action frames are left out, as for the truth) beside
     ``true_segments_per_video`` (runs of the action labels), seconds to fit and to evaluate.
 ``detections.jsonl``
     one line per (method, seed, test video) at the default K: the
@@ -112,9 +112,11 @@ from wbtm.eval.report import (
     write_png,
 )
 from wbtm.eval.spec import EvalSpec
+from wbtm.eval.supervised import SupervisedHMM
 from wbtm.features.corpus import Corpus, Document
 from wbtm.features.frames import frame_predictions
 from wbtm.models.base import Assignment, Estimator
+from wbtm.models.params import word_weight
 
 __all__ = [
     "SceneData",
@@ -328,8 +330,8 @@ def _picture(scene: SceneData, doc: Document, det: Detection) -> np.ndarray | No
                              caption=f"{doc.name}: class {det.action_class}")
 
 
-ORACLE = "oracle"
-"""The method name of runs on oracle segments (``eval.oracle=labels``)."""
+ORACLE_METHODS = {"labels": "oracle", "supervised": "supervised"}
+"""The method name of the runs of each ``eval.oracle`` that trains no model."""
 
 
 def _label_topics(scene: SceneData) -> int:
@@ -348,15 +350,23 @@ def evaluate_run(
     n_pictures: int = 0,
 ) -> RunResult:
     """Score a fitted ``estimator`` on ``scene`` (steps 1-6 of the module docstring); with
-    ``estimator`` None, on oracle segments (topics = ground-truth classes)."""
+    ``estimator`` None, on the segments ``spec.oracle`` names (topics = classes): the ground
+    truth's (``labels``) or a supervised HMM's decode (``supervised``)."""
     _check_corpus(scene.train, scene.name, "train")
     _check_corpus(scene.test, scene.name, "test")
     train_docs, test_docs = scene.train.documents, scene.test.documents
     if estimator is None:
         k = _label_topics(scene)
+        if spec.oracle == "supervised":
+            hmm = SupervisedHMM.fit(train_docs, k, scene.train.n_human_words,
+                                    scene.train.n_object_words if scene.train.has_objects else 0,
+                                    word_weight(scene.train, "clip_overlap"))
 
-        def infer(docs):
-            return [label_assignment(d, k) for d in docs]
+            def infer(docs):
+                return [hmm.assignment(d) for d in docs]
+        else:
+            def infer(docs):
+                return [label_assignment(d, k) for d in docs]
 
         train_a, test_a = infer(train_docs), infer(test_docs)
     else:
@@ -481,7 +491,8 @@ def run_protocol(
     log: Callable[[str], None] | None = None,
 ) -> dict[str, Any]:
     """Train and score every method of ``spec`` on every scene over ``spec.seeds`` (with
-    ``spec.oracle="labels"``: detection on oracle segments, no model, one run per scene).
+    ``spec.oracle`` other than "none": detection on oracle or supervised segments, no model, one
+    run per scene).
 
     Returns ``results.json``'s dict (:func:`wbtm.eval.report.aggregate`); with ``out_dir`` also
     writes the files listed in the module docstring.
@@ -493,8 +504,8 @@ def run_protocol(
             (out / name).write_text("")
     records: list[dict[str, Any]] = []
     sweep_records: list[dict[str, Any]] = []
-    oracle = spec.oracle == "labels"
-    methods = (ORACLE,) if oracle else spec.methods
+    oracle = spec.oracle != "none"
+    methods = (ORACLE_METHODS[spec.oracle],) if oracle else spec.methods
     seeds = spec.seeds[:1] if oracle else spec.seeds
     attribution: dict[str, dict[str, dict[str, float | None]]] = {}
 

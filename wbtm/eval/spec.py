@@ -15,7 +15,7 @@ from dataclasses import dataclass
 __all__ = ["EvalSpec", "METHODS", "ORACLES", "validate_eval_spec"]
 
 METHODS = ("hmm", "lda", "catm", "wbtm")
-ORACLES = ("none", "labels")
+ORACLES = ("none", "labels", "supervised")
 
 
 @dataclass(frozen=True)
@@ -28,11 +28,14 @@ class EvalSpec:
         Which of ``hmm``, ``lda``, ``catm``, ``wbtm`` to train and score, in table order.
     seeds : tuple of int
         One training run per seed, per method and scene; results report mean and std.
-    oracle : {"none", "labels"}
+    oracle : {"none", "labels", "supervised"}
         ``"labels"``: detection on oracle segments, the query's and the training videos' topics
         taken from the ground-truth classes (topic = class), so that detection is measured
         apart from segmentation; no model is trained (the run is reported as method
-        ``oracle``).
+        ``oracle``). ``"supervised"``: the same on the segments a supervised HMM decodes from
+        the clip words, trained on the training split's labels, words tempered as the topic
+        models' (:class:`wbtm.eval.supervised.SupervisedHMM`; method ``supervised``): what detection
+        gets from the best segmentation these words allow, the bound for the topic models.
     n_action_topics_sweep : tuple of int
         Numbers of action-topics for the metric-vs-K plots (the paper's Figs. 6-7); empty: no
         sweep (each method uses its configured number).
