@@ -8,8 +8,9 @@ HMMs are :class:`wbtm.eval.supervised.SupervisedHMM`):
 * ``hmm``: a supervised HMM over classes (start and transition counts, human-word emissions),
   decoded by Viterbi;
 * ``hmm+objects``: the same with the clip's object word (or its absence) as a second emission;
-* ``tempered``: ``hmm+objects`` with the word log-likelihoods weighted by step / clip length, as
-  the topic models weight theirs (what ``wbtm-eval eval.oracle=supervised`` decodes with).
+* ``tempered``, ``tempered+objects``: ``hmm`` and ``hmm+objects`` with the word log-likelihoods
+  weighted by step / clip length, as the topic models weight theirs (overlapping clips share
+  their frames); ``tempered+objects`` is what ``wbtm-eval eval.oracle=supervised`` decodes with.
 
 An unsupervised topic model on the same words cannot be expected to pass the supervised HMM:
 when a model's training Frame-Acc (``train_frame_acc`` in ``runs.jsonl``) is near these
@@ -29,7 +30,7 @@ from pathlib import Path
 
 
 def bounds(docs, n_human_words: int, n_object_words: int) -> dict[str, float]:
-    """Frame-Acc (0-1) of the four supervised decoders of the module docstring over labelled
+    """Frame-Acc (0-1) of the five supervised decoders of the module docstring over labelled
     documents (``Document.labels`` per frame), each decoded with counts from the others."""
     import numpy as np
 
@@ -42,7 +43,8 @@ def bounds(docs, n_human_words: int, n_object_words: int) -> dict[str, float]:
     n_cls = 1 + max(int(np.max(d.labels)) for d in docs)
     classes = [label_assignment(d, n_cls).action_topics for d in docs]
     tau = float(np.median([own_frame_share(d) for d in docs]))
-    decoded: dict[str, list] = {"word": [], "hmm": [], "hmm+objects": [], "tempered": []}
+    decoded: dict[str, list] = {"word": [], "hmm": [], "hmm+objects": [], "tempered": [],
+                                "tempered+objects": []}
     for i, doc in enumerate(docs):
         others = docs[:i] + docs[i + 1:]
         word = np.zeros((n_cls, n_human_words))
@@ -54,6 +56,8 @@ def bounds(docs, n_human_words: int, n_object_words: int) -> dict[str, float]:
         decoded["hmm+objects"].append(
             SupervisedHMM.fit(others, n_cls, n_human_words, n_object_words).decode(doc))
         decoded["tempered"].append(
+            SupervisedHMM.fit(others, n_cls, n_human_words, 0, tau).decode(doc))
+        decoded["tempered+objects"].append(
             SupervisedHMM.fit(others, n_cls, n_human_words, n_object_words, tau).decode(doc))
     labels = [np.asarray(d.labels, dtype=np.int64) for d in docs]
     out = {}
@@ -78,14 +82,15 @@ def main() -> None:
 
     dataset = open_dataset(Path(args.dataset))
     scenes = args.scenes.split(",") if args.scenes else sorted(dataset.scenes)
-    print("| scene | training videos | word | hmm | hmm+objects | tempered |")
-    print("|---|---|---|---|---|---|")
+    keys = ("word", "hmm", "hmm+objects", "tempered", "tempered+objects")
+    print("| scene | training videos | " + " | ".join(keys) + " |")
+    print("|---|---|" + "---|" * len(keys))
     for scene in scenes:
         train = training_split(dataset, scene, cache_path(args.cache))
         docs = list(train.documents)
         acc = bounds(docs, train.n_human_words, train.n_object_words)
-        print(f"| {scene} | {len(docs)} | {100 * acc['word']:.1f} | {100 * acc['hmm']:.1f} | "
-              f"{100 * acc['hmm+objects']:.1f} | {100 * acc['tempered']:.1f} |", flush=True)
+        print(f"| {scene} | {len(docs)} | "
+              + " | ".join(f"{100 * acc[k]:.1f}" for k in keys) + " |", flush=True)
 
 
 if __name__ == "__main__":

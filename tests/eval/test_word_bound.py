@@ -32,7 +32,8 @@ def _doc(name, classes, human, objects=None, frames_per_clip=20):
 
 def test_words_that_name_the_class_give_every_bound_one(bounds):
     docs = [_doc(f"v{i}", [1, 1, 2, 2, 3], [0, 0, 1, 1, 2]) for i in range(4)]
-    assert bounds(docs, 3, 0) == {"word": 1.0, "hmm": 1.0, "hmm+objects": 1.0, "tempered": 1.0}
+    keys = ("word", "hmm", "hmm+objects", "tempered", "tempered+objects")
+    assert bounds(docs, 3, 0) == dict.fromkeys(keys, 1.0)
 
 
 def test_leave_one_video_out_misses_a_word_only_its_own_video_has(bounds):
