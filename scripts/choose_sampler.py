@@ -50,9 +50,12 @@ CONFIGS = {
     "all sharing=5 (c=1)": ("wbtm", False, {"object_sharing": 5.0, **_C1}),
     "all sharing=50 (c=1)": ("wbtm", False, {"object_sharing": 50.0, **_C1}),
     "all eps fixed 0.01": ("wbtm", False, {"sample_switch": False}),
+    "all K=12": ("wbtm", False, {"n_action_topics": 12}),
+    "all K=15": ("wbtm", False, {"n_action_topics": 15}),
     "catm paper": ("catm", True, {}),
     "catm all": ("catm", False, {}),
     "catm all (c=1)": ("catm", False, _C1),
+    "catm all K=12": ("catm", False, {"n_action_topics": 12}),
 }
 
 

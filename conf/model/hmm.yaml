@@ -10,6 +10,7 @@ tol: 1.0e-05                 # stop when log-lik per token improves by less than
 start_pseudocount: 1.0       # added to expected counts in the M-step (0 = maximum likelihood)
 transition_pseudocount: 1.0
 self_transition_pseudocount: 0.0  # sticky prior on staying in a state (0: the paper's plain HMM)
+emission_weight: 1.0         # emission likelihoods ^ this, in (0, 1] (1: the paper's HMM)
 emission_pseudocount: 0.01
 min_variance: 0.001          # added to Gaussian variances
 init_window: 10              # +- clips of the word-histogram windows clustered at initialisation

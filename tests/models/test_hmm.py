@@ -479,3 +479,51 @@ def test_self_transition_pseudocount_is_added_to_the_diagonal_only():
     np.testing.assert_allclose(trans, want / want.sum(1, keepdims=True), atol=1e-12)
     with pytest.raises(ValueError, match="self_transition_pseudocount"):
         replace(ML, self_transition_pseudocount=-1.0).validate()
+
+
+def _enumerated(p: ChainParams, seq, w):
+    """log sum over every state path of start * trans * emission^w, and the posterior expected
+    transition counts, by brute force."""
+    import itertools
+
+    K = p.n_states
+    ls, lt = p.start.log().numpy(), p.trans.log().numpy()
+    le = w * p.categorical[0].log().numpy()
+    paths = list(itertools.product(range(K), repeat=len(seq)))
+    logw = np.array([ls[s[0]] + sum(lt[a, b] for a, b in itertools.pairwise(s))
+                     + sum(le[k, x] for k, x in zip(s, seq, strict=True)) for s in paths])
+    post = np.exp(logw - logw.max())
+    post /= post.sum()
+    trans = np.zeros((K, K))
+    for q, s in zip(post, paths, strict=True):
+        for a, b in itertools.pairwise(s):
+            trans[a, b] += q
+    return np.logaddexp.reduce(logw), trans, post, paths
+
+
+def test_emission_weight_tempers_the_e_step_and_the_decode_as_enumeration_does():
+    """The tempered E-step: log-likelihood and expected transitions equal a brute-force sum
+    over all paths of start * trans * emission^w; and the fitted model's marginals too."""
+    rng = np.random.default_rng(SEED)
+    K, V = 3, 4
+    seq = rng.integers(V, size=5)
+    data = build_chain_data([[seq]], [V])
+    p = _random_params(rng, K, vocab=(V,))
+    for w in (1.0, 0.3):
+        ll, trans, _, _ = _enumerated(p, seq, w)
+        st = e_step(p, data, emission_weight=w)
+        np.testing.assert_allclose(st.log_lik, ll, rtol=1e-12)
+        np.testing.assert_allclose(st.trans.numpy(), trans, atol=1e-12)
+    # the model's decode uses the same weight: its marginals are the enumeration's under its
+    # own fitted parameters (one chain: no object words, action states emit human words only)
+    doc = Document("v", seq, (np.arange(5) + 0.5) / 5)
+    corpus = Corpus((doc,), V, 0)
+    model = HMM(HMMSpec(n_action_topics=K, n_iter=2, seed=0, emission_weight=0.3)).fit(corpus)
+    _, _, post, paths = _enumerated(model.action_params_, seq, 0.3)
+    marg = np.zeros((5, K))
+    for q, s in zip(post, paths, strict=True):
+        marg[np.arange(5), list(s)] += q
+    np.testing.assert_allclose(model.infer(corpus)[0].action_probs, marg, atol=1e-10)
+    for bad in (0.0, 1.5):
+        with pytest.raises(ValueError, match="emission_weight"):
+            HMMSpec(emission_weight=bad).validate()

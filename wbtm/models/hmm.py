@@ -119,6 +119,10 @@ class HMMSpec:
         Added to the diagonal of the transition counts on top of ``transition_pseudocount``
         (a sticky prior on staying in a state, as the sticky HDP-HMM's kappa; MAP estimate);
         0: the paper's plain HMM.
+    emission_weight : float
+        Exponent of every emission likelihood in the E-step and in decoding, in (0, 1]: the
+        topic models' remedy for overlapping clips (``word_temper``) given to the baseline
+        (neighbouring step-1 clips share 19 of 20 frames); 1: the paper's HMM.
     min_variance : float
         Added to every Gaussian variance after the M-step.
     init_window : int
@@ -158,6 +162,7 @@ class HMMSpec:
     start_pseudocount: float = 1.0
     transition_pseudocount: float = 1.0
     self_transition_pseudocount: float = 0.0
+    emission_weight: float = 1.0
     emission_pseudocount: float = 0.01
     min_variance: float = 1e-3
     init_window: int = 10
@@ -196,6 +201,8 @@ class HMMSpec:
                      "self_transition_pseudocount", "min_variance", "reseed_mass", "tol"):
             if not getattr(self, name) >= 0:
                 bad(name, ">= 0")
+        if not 0 < self.emission_weight <= 1:
+            bad("emission_weight", "a value in (0, 1]")
         if self.init_window < 0 or self.init_max_clips < 1 or self.kmeans_iter < 0:
             bad("init_window" if self.init_window < 0 else
                 "init_max_clips" if self.init_max_clips < 1 else "kmeans_iter", "a valid count")
@@ -410,8 +417,10 @@ class EStepResult:
     worst: list
 
 
-def e_step(params: ChainParams, data: ChainData, n_worst: int = 0) -> EStepResult:
-    """Baum-Welch E-step over every batch of ``data``."""
+def e_step(params: ChainParams, data: ChainData, n_worst: int = 0,
+           emission_weight: float = 1.0) -> EStepResult:
+    """Baum-Welch E-step over every batch of ``data``, the emission log-likelihoods times
+    ``emission_weight`` (``log_lik`` is then the tempered one)."""
     K = params.n_states
     z = torch.zeros(K, dtype=params.start.dtype, device=params.start.device)
     start, end, mass, trans = z.clone(), z.clone(), z.clone(), torch.zeros_like(params.trans)
@@ -425,6 +434,8 @@ def e_step(params: ChainParams, data: ChainData, n_worst: int = 0) -> EStepResul
     worst: list = []
     for bi, batch in enumerate(data.batches):
         log_obs = chain_log_obs(params, batch, time_major=True)  # (L, B, K)
+        if emission_weight != 1.0:
+            log_obs = log_obs * emission_weight
         st = baum_welch_stats(log_start, log_trans, log_obs, batch.lengths, time_major=True)
         log_lik += float(st.log_lik.sum())
         start += st.start
@@ -903,7 +914,8 @@ class HMM:
                     if data is None:
                         continue
                     p = getattr(self, f"{name}_params_")
-                    st = e_step(p, data, n_worst=p.n_states if spec.reseed_mass > 0 else 0)
+                    st = e_step(p, data, n_worst=p.n_states if spec.reseed_mass > 0 else 0,
+                                emission_weight=spec.emission_weight)
                     new, reseeded = m_step(st, spec, data, p)
                     setattr(self, f"{name}_params_", new)
                     ll += st.log_lik
@@ -984,6 +996,8 @@ class HMM:
             total = 0.0
             for b in data.batches:
                 lo = chain_log_obs(p, b)
+                if self.spec.emission_weight != 1.0:
+                    lo = lo * self.spec.emission_weight
                 gamma, ll = posteriors(ls, lt, lo, b.lengths)
                 paths = viterbi(ls, lt, lo, b.lengths)[0] if self.spec.decode == "viterbi" \
                     else None
