@@ -37,12 +37,13 @@ def bounds(docs, n_human_words: int, n_object_words: int) -> dict[str, float]:
     from wbtm.detection.segments import label_assignment
     from wbtm.eval.metrics import frame_accuracy
     from wbtm.eval.supervised import SupervisedHMM
+    from wbtm.features.corpus import Corpus
     from wbtm.features.frames import frame_predictions
-    from wbtm.models.params import own_frame_share
+    from wbtm.models.params import word_weight
 
     n_cls = 1 + max(int(np.max(d.labels)) for d in docs)
     classes = [label_assignment(d, n_cls).action_topics for d in docs]
-    tau = float(np.median([own_frame_share(d) for d in docs]))
+    tau = word_weight(Corpus(tuple(docs), n_human_words, n_object_words), "clip_overlap")
     decoded: dict[str, list] = {"word": [], "hmm": [], "hmm+objects": [], "tempered": [],
                                 "tempered+objects": []}
     for i, doc in enumerate(docs):

@@ -1034,8 +1034,9 @@ class HMM:
     def score(self, corpus: Corpus, features: Sequence[np.ndarray] | None = None,
               object_features: Sequence[np.ndarray] | None = None) -> float:
         """Mean log-likelihood per emitted token, over both chains' tokens (the object word
-        counts once per chain that emits it). For Gaussian emissions a token is a clip's
-        feature vector and the value is a log-density."""
+        counts once per chain that emits it; the tempered likelihood when ``emission_weight`` is
+        below 1). For Gaussian emissions a token is a clip's feature vector and the value is a
+        log-density."""
         post = self._posteriors(corpus, features, object_features)
         ll = sum(v[1] for v in post.values())
         n = sum(v[2] for v in post.values())
