@@ -31,3 +31,5 @@ z1_objects: marginal                # z1 updated with z2 summed out (conditional
 word_temper: clip_overlap           # word likelihoods ^ (step / clip length) (none: the paper)
 object_sharing: 20.0                # phi12[k, p] shrunk toward object-topic p's pooled words
 object_chain: false                 # no object side in CaTM (kept to mirror the schema)
+transitions: false                  # learned topic transitions in the chain (docs/design.md)
+transition_prior: 0.5               # Dirichlet concentration of each transition row

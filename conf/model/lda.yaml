@@ -30,3 +30,5 @@ z1_objects: conditional
 word_temper: none
 object_sharing: 0.0
 object_chain: false
+transitions: false
+transition_prior: 0.5

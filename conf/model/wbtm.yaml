@@ -31,3 +31,5 @@ z1_objects: conditional             # z1 updated given z2 (marginal: z2 summed o
 word_temper: clip_overlap           # word likelihoods ^ (step / clip length) (none: the paper)
 object_sharing: 20.0                # phi12[k, p] shrunk toward object-topic p's pooled words
 object_chain: true                  # a sticky object-topic chain too (needs z1_objects: conditional)
+transitions: false                  # learned topic transitions in the chain (docs/design.md)
+transition_prior: 0.5               # Dirichlet concentration of each transition row

@@ -375,3 +375,151 @@ def test_both_chains_alternated_sample_the_enumerated_joint():
     p = _chi2(torch.cat([state.z1, state.z2], 1).numpy(), keys, probs)
     print(f"both chains: chi2 p {p:.3g}")
     assert p > 1e-4
+
+
+# ---------------------------------------------------------------- learned transitions
+
+def _trans_problem(rng, K):
+    A = torch.tensor(rng.dirichlet(np.full(K, 0.7), size=K))
+    return torch.tensor(0.3, dtype=torch.float64), A
+
+
+def _brute_trans_logp(z, log_pi, eps, trans):
+    lam, A = float(trans[0]), trans[1].numpy()
+    pi = np.exp(log_pi.numpy())
+    lp = float(log_pi[z[0]])
+    for a, b in itertools.pairwise(z):
+        lp += math.log((1 - eps) * (a == b) + eps * (lam * pi[b] + (1 - lam) * A[a, b]))
+    return lp
+
+
+def test_forward_with_transitions_matches_brute_force_and_lam_one_is_the_plain_chain():
+    rng = np.random.default_rng(20)
+    V, C, K, eps = 2, 5, 3, 0.35
+    log_emit, log_pi = _random_chain_problem(rng, V, C, K)
+    trans = _trans_problem(rng, K)
+    lengths = torch.tensor([5, 2])
+    mask = torch.arange(C)[None] < lengths[:, None]
+    e = torch.tensor(eps, dtype=torch.float64)
+    alpha, log_z = chain.forward(log_emit.transpose(0, 1).contiguous(), log_pi, e, mask.T, trans)
+    for v in range(V):
+        L = int(lengths[v])
+        lps, last = [], np.zeros(K)
+        for z in itertools.product(range(K), repeat=L):
+            lp = _brute_trans_logp(z, log_pi[v], eps, trans) + sum(
+                float(log_emit[v, n, z[n]]) for n in range(L))
+            lps.append(lp)
+            last[z[-1]] += math.exp(lp)
+        assert float(log_z[v]) == pytest.approx(np.logaddexp.reduce(lps), abs=1e-10)
+        np.testing.assert_allclose(alpha[L - 1, v].numpy(), last / last.sum(), atol=1e-10)
+    # the log-space fallback gives the same filter
+    la, lz = chain._forward_log(log_emit.transpose(0, 1).contiguous(), log_pi, e, mask.T, trans)
+    np.testing.assert_allclose(lz.numpy(), log_z.numpy(), atol=1e-10)
+    np.testing.assert_allclose(la[:4, 0].exp().numpy(), alpha[:4, 0].numpy(), atol=1e-10)
+    # lam = 1: every fresh draw from pi_d, the plain chain
+    one = (torch.tensor(1.0, dtype=torch.float64), trans[1])
+    a1, z1 = chain.forward(log_emit.transpose(0, 1).contiguous(), log_pi, e, mask.T, one)
+    a0, z0 = chain.forward(log_emit.transpose(0, 1).contiguous(), log_pi, e, mask.T)
+    np.testing.assert_allclose(a1.numpy(), a0.numpy(), atol=1e-12)
+    np.testing.assert_allclose(z1.numpy(), z0.numpy(), atol=1e-12)
+    np.testing.assert_allclose(
+        chain.chain_loglik(torch.tensor([[0, 0, 2, 2, 1]]), mask[:1], log_pi[:1], e, trans),
+        [_brute_trans_logp((0, 0, 2, 2, 1), log_pi[0], eps, trans)], atol=1e-12)
+
+
+@pytest.mark.parametrize("wrong", [False, True])
+def test_backward_sampling_with_transitions_matches_enumerated_posterior(wrong):
+    """FFBS under learned transitions against enumeration (two lengths side by side); the
+    backward pass that ignores A (the plain chain's) is rejected."""
+    rng = np.random.default_rng(21)
+    K, eps = 3, 0.5
+    log_emit, log_pi = _random_chain_problem(rng, 1, 4, K)
+    trans = _trans_problem(rng, K)
+    trans = (torch.tensor(0.1, dtype=torch.float64), trans[1])
+    L = torch.tensor([4, 3]).repeat(N_CHAINS)
+    V = L.numel()
+    emit = log_emit.expand(V, 4, K).clone()
+    pi = log_pi.expand(V, K).clone()
+    mask = torch.arange(4)[None] < L[:, None]
+    e = torch.tensor(eps, dtype=torch.float64)
+    alpha, _ = chain.forward(emit.transpose(0, 1), pi, e, mask.T, trans)
+    u = torch.rand(V, 4, 2, dtype=torch.float64, generator=torch.Generator().manual_seed(22))
+    z = chain.backward_sample(alpha, pi, e, L, u.transpose(0, 1), None if wrong else trans)
+    z = z.T.numpy()
+    for length, rows in ((4, z[0::2]), (3, z[1::2])):
+        keys, lps = [], []
+        for zz in itertools.product(range(K), repeat=length):
+            keys.append(zz)
+            lps.append(_brute_trans_logp(zz, log_pi[0], eps, trans)
+                       + sum(float(log_emit[0, n, zz[n]]) for n in range(length)))
+        lps = np.array(lps)
+        assert np.all(rows[:, length:] == 0)
+        p = _chi2(rows[:, :length], keys, np.exp(lps - np.logaddexp.reduce(lps)))
+        print(f"transitions, length {length} wrong={wrong}: chi2 p {p:.3g}")
+        assert (p < 1e-10) if wrong else (p > 1e-4)
+
+
+def test_transition_sources_are_drawn_with_their_exact_probabilities():
+    """For z = (0, 0, 1) repeated, the kept / from-pi / moved indicators of each transition
+    come with (1 - eps) [k = j] : eps lam pi_k : eps (1 - lam) A_jk (binomial z-scores), and
+    from_pi counts the first clips."""
+    K, n = 2, 40000
+    lam, A = torch.tensor(0.4, dtype=torch.float64), torch.tensor([[0.7, 0.3], [0.2, 0.8]],
+                                                                  dtype=torch.float64)
+    log_pi = torch.log(torch.tensor([[0.6, 0.4]], dtype=torch.float64)).expand(n, K)
+    z = torch.tensor([[0, 0, 1]]).expand(n, 3)
+    mask = torch.ones(n, 3, dtype=torch.bool)
+    e = 0.3
+    from_pi, moves, n_pi = chain.source_counts(z, mask, log_pi, torch.tensor(e), (lam, A),
+                                               torch.Generator().manual_seed(23))
+    p_keep_move = e * 0.6 * 0.7 / ((1 - e) + e * 0.4 * 0.6 + e * 0.6 * 0.7)   # 0 -> 0 moved
+    p_keep_pi = e * 0.4 * 0.6 / ((1 - e) + e * 0.4 * 0.6 + e * 0.6 * 0.7)     # 0 -> 0 from pi
+    p_switch_move = 0.6 * 0.3 / (0.4 * 0.4 + 0.6 * 0.3)                        # 0 -> 1 moved
+
+    def zscore(count, p):
+        return abs(float(count) - n * p) / math.sqrt(n * p * (1 - p))
+
+    assert zscore(moves[0, 0], p_keep_move) < 4
+    assert zscore(moves[0, 1], p_switch_move) < 4
+    assert zscore(from_pi[:, 0].sum() - n, p_keep_pi) < 4      # less the first clips
+    assert zscore(from_pi[:, 1].sum(), 1 - p_switch_move) < 4
+    assert float(moves[1].sum()) == 0
+    assert float(n_pi) == float(from_pi.sum()) - n
+    lam2, A2 = chain.sample_transitions(moves, n_pi, 0.5, 1.0, 1.0, torch.Generator())
+    np.testing.assert_allclose(A2.sum(-1).numpy(), 1.0)
+    assert 0 < float(lam2) < 1
+
+
+@pytest.mark.parametrize("wrong", [False, True])
+def test_transition_augmentation_samples_the_posterior_of_lam(wrong):
+    """Given z, pi, eps and A, alternating source_counts (sources | z, lam) and the lam draw of
+    sample_transitions' Beta (lam | sources) leaves p(lam | z) ~ Beta(a, b) p(z | lam)
+    invariant (KS against the posterior integrated on a grid); leaving the moves out of lam's
+    Beta is rejected. z changes topic at every clip, so each row's moves are its transitions
+    less its draws from pi_d."""
+    K, C = 3, 16
+    pi = np.array([0.5, 0.3, 0.2])
+    A = torch.tensor([[0.1, 0.8, 0.1], [0.1, 0.1, 0.8], [0.6, 0.2, 0.2]], dtype=torch.float64)
+    z = np.array([0, 1, 2, 0, 2, 1, 0, 1, 2, 0, 1, 0, 2, 0, 1, 2])
+    eps, a, b = 0.4, 2.0, 2.0
+    grid = np.linspace(1e-4, 1 - 1e-4, 20001)
+    lp = stats.beta.logpdf(grid, a, b)
+    for i, j in itertools.pairwise(z):
+        lp = lp + np.log(grid * pi[j] + (1 - grid) * float(A[i, j]))
+    cdf = np.cumsum(np.exp(lp - lp.max()))
+    cdf /= cdf[-1]
+    n = 20000
+    zt = torch.tensor(z)[None].expand(n, C)
+    mask = torch.ones(n, C, dtype=torch.bool)
+    log_pi = torch.log(torch.tensor(pi))[None].expand(n, K)
+    g = torch.Generator().manual_seed(24)
+    lam = torch.tensor(np.random.default_rng(25).uniform(0.05, 0.95, size=(n, 1)))
+    e = torch.tensor(eps, dtype=torch.float64)
+    for _ in range(15):  # one chain per row: lam of shape (n, 1) broadcasts over the clips
+        from_pi, _, _ = chain.source_counts(zt, mask, log_pi, e, (lam, A), g)
+        n_pi = from_pi.sum(-1) - 1.0
+        n_move = (C - 1) - n_pi
+        lam = chain.sample_switch_prob(n_pi, n_pi + (0 if wrong else n_move), a, b, g)[:, None]
+    ks = stats.kstest(lam[:, 0].numpy(), lambda q: np.interp(q, grid, cdf))
+    print(f"lam wrong={wrong}: KS p {ks.pvalue:.3g}")
+    assert (ks.pvalue < 1e-6) if wrong else (ks.pvalue > 1e-4)

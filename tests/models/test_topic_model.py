@@ -303,6 +303,34 @@ def test_object_chain_switch_probability_is_learned_saved_and_checked(tmp_path):
         TopicModel(replace(spec, z1_objects="marginal"), QUICK).fit(corpus)
 
 
+def test_learned_transitions_are_sampled_averaged_saved_and_resumed(tmp_path):
+    """``transitions=True``: lam is the post-burn-in mean of its logged values, A the mean of
+    its post-burn-in draws (rows sum to 1, not uniform); both survive save / load and are what
+    inference uses; an interrupted run resumes to the same result; the spec refuses them
+    without the chain."""
+    spec, corpus, _ = small(transitions=True)
+    model = TopicModel(spec, QUICK).fit(corpus)
+    logged = [r["chain/transition_weight"] for r in model.history_[QUICK.burn_in:]]
+    assert model.trans_weight_ == pytest.approx(float(np.mean(logged)), rel=1e-12)
+    np.testing.assert_allclose(model.trans_.sum(-1).numpy(), 1.0)
+    assert model.trans_.std() > 0.01
+    assert TopicModel(preset("wbtm"), QUICK).fit(corpus).trans_ is None
+    loaded = TopicModel.load(model.save(tmp_path / "m.pt"))
+    assert torch.equal(loaded.trans_, model.trans_)
+    assert loaded.trans_weight_ == model.trans_weight_
+    assert all(np.array_equal(x.action_probs, y.action_probs)
+               for x, y in zip(model.infer(corpus), loaded.infer(corpus), strict=True))
+    loaded.trans_ = torch.eye(4, dtype=torch.float64)
+    assert not all(np.array_equal(x.action_probs, y.action_probs)
+                   for x, y in zip(model.infer(corpus), loaded.infer(corpus), strict=True))
+    with pytest.raises(_Interrupt):
+        TopicModel(spec, QUICK).fit(corpus, monitor=_StopAt(5), checkpoint_dir=tmp_path / "c")
+    resumed = TopicModel(spec, QUICK).fit(corpus, checkpoint_dir=tmp_path / "c")
+    assert _state_equal(model, resumed) and torch.equal(resumed.trans_, model.trans_)
+    with pytest.raises(ValueError, match="model.transitions: needs model.sticky_chain"):
+        TopicModel(replace(spec, sticky_chain=False), QUICK).fit(corpus)
+
+
 def test_planted_recovery_wbtm_beats_lda():
     """Look-alike action pairs that only their time order separates, correlated priors: WBTM
     recovers the planted action-topics far better than LDA on the same corpora (mean over

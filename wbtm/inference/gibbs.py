@@ -259,20 +259,32 @@ def _object_prior(hyper: Hyper, state: SamplerState) -> torch.Tensor | float:
     return hyper.beta12 + hyper.object_sharing * state.log_base12.exp()[None]
 
 
+def _trans(state: SamplerState) -> tuple[torch.Tensor, torch.Tensor] | None:
+    """(lam, A) of the action-topic chain, or None without learned transitions."""
+    return None if state.trans is None else (state.trans_weight, state.trans)
+
+
 def _pi_counts(hyper: Hyper, state: SamplerState, batch: Batch, generator: torch.Generator):
     """Counts of the draws from pi1_d and pi2_d. With a sticky chain, only fresh draws come
     from pi_d: the switch indicators of the clips that kept their topic are drawn given z
-    (:func:`wbtm.inference.chain.fresh_counts`). Also returns, per chain, (fresh draws among
-    transitions, transitions) for its switch probability, or None without that chain."""
+    (:func:`wbtm.inference.chain.fresh_counts`; with learned transitions every transition's
+    source, :func:`wbtm.inference.chain.source_counts`). Also returns, per chain, (fresh draws
+    among transitions, transitions) for its switch probability, or None without that chain,
+    and (moves drawn from A, fresh draws from pi_d among transitions) or None."""
     n1, n2 = counts_of(hyper, state, batch)
-    switches = switches2 = None
-    if hyper.chain:
+    switches = switches2 = sources = None
+    if hyper.chain and hyper.transitions:
+        n1, moves, n_pi = _chain.source_counts(state.z1, batch.mask, state.log_pi1, state.eps,
+                                               _trans(state), generator)
+        n_trans = (batch.n_clips - 1).clamp_min(0).sum().to(torch.float64)
+        switches, sources = (n_pi + moves.sum(), n_trans), (moves, n_pi)
+    elif hyper.chain:
         n1, switches = _fresh(state.z1, batch, hyper.n_action_topics, state.log_pi1, state.eps,
                               generator)
     if hyper.use_objects and hyper.object_chain:
         n2, switches2 = _fresh(state.z2.clamp_min(0), batch, hyper.n_object_topics,
                                state.log_pi2, state.eps2, generator)
-    return n1, n2, switches, switches2
+    return n1, n2, switches, switches2, sources
 
 
 def _fresh(z: torch.Tensor, batch: Batch, n_topics: int, log_pi: torch.Tensor,
@@ -290,13 +302,18 @@ def sample_pi(hyper: Hyper, state: SamplerState, batch: Batch, generator: torch.
               update_switch: bool = True) -> tuple[SamplerState, SweepInfo]:
     """pi1_d, pi2_d given the counts: MH on v_d (correlated prior) or Dir(alpha + counts); with
     a sticky chain and ``update_switch`` (and ``sample_switch``), its switch probability (eps,
-    eps2) from its Beta conditional given the same switch indicators."""
-    n1, n2, switches, switches2 = _pi_counts(hyper, state, batch, generator)
+    eps2) from its Beta conditional given the same switch indicators; with learned transitions
+    and ``update_switch``, lam and A from theirs."""
+    n1, n2, switches, switches2, sources = _pi_counts(hyper, state, batch, generator)
     for name, sw in (("eps", switches), ("eps2", switches2)):
         if sw is not None and update_switch and hyper.sample_switch:
             e = _chain.sample_switch_prob(sw[0], sw[1], hyper.switch_prior_a,
                                           hyper.switch_prior_b, generator)
             state = state.replace(**{name: e.to(state.log_pi1.device)})
+    if sources is not None and update_switch:
+        lam, A = _chain.sample_transitions(*sources, hyper.transition_prior,
+                                           hyper.switch_prior_a, hyper.switch_prior_b, generator)
+        state = state.replace(trans=A, trans_weight=lam)
     if not hyper.use_correlation:
         lp1 = _mom.log_dirichlet(n1 + hyper.alpha, generator)
         lp2 = None if n2 is None else _mom.log_dirichlet(n2 + hyper.alpha, generator)
@@ -458,11 +475,11 @@ def sample_z1_chain(hyper: Hyper, state: SamplerState, batch: Batch,
     V, C = batch.n_videos, batch.n_positions
     dev = batch.human.device
     emit = word_logits(hyper, state, batch, time_major=True)
-    alpha, _ = _chain.forward(emit, state.log_pi1, state.eps, batch.mask.T)
+    alpha, _ = _chain.forward(emit, state.log_pi1, state.eps, batch.mask.T, _trans(state))
     del emit
     u = torch.rand(V, C, 2, dtype=torch.float64, device=dev, generator=generator)
     z = _chain.backward_sample(alpha, state.log_pi1, state.eps, batch.n_clips,
-                               u.transpose(0, 1)).T.contiguous()
+                               u.transpose(0, 1), _trans(state)).T.contiguous()
     del alpha
     if not hyper.use_time:
         return state.replace(z1=z, video_time_stats=None), None
@@ -567,12 +584,14 @@ def init_state(hyper: Hyper, batch: Batch, generator: torch.Generator, lda_sweep
                log_phi1: torch.Tensor | None = None, log_phi12: torch.Tensor | None = None,
                mu: torch.Tensor | None = None, sigma: torch.Tensor | None = None,
                time=None, eps: torch.Tensor | None = None,
-               eps2: torch.Tensor | None = None) -> SamplerState:
+               eps2: torch.Tensor | None = None,
+               trans: tuple[torch.Tensor, torch.Tensor] | None = None) -> SamplerState:
     """Initial state (docs/design.md, *Initialisation*): random topics, ``lda_sweeps`` plain
     LDA sweeps (alpha, beta; with the sticky chain, if the model has one, its eps kept at
     ``switch_prob``), v_d by inverse stick-breaking of the smoothed LDA proportions, mu / Sigma /
     theta by moments. Globals passed in (inference with fixed globals) are kept and used in the
-    LDA sweeps instead of being sampled."""
+    LDA sweeps instead of being sampled. Learned transitions (``trans``: (lam, A)) start at
+    lam = 1/2 and uniform rows unless given."""
     V, C = batch.n_videos, batch.n_positions
     K, P = hyper.n_action_topics, hyper.n_object_topics
     dev = batch.human.device
@@ -601,6 +620,11 @@ def init_state(hyper: Hyper, batch: Batch, generator: torch.Generator, lda_sweep
                          eps=_switch(hyper.chain, eps, hyper, dev),
                          eps2=_switch(hyper.use_objects and hyper.object_chain, eps2, hyper,
                                       dev))
+    if hyper.chain and hyper.transitions:
+        lam, A = trans if trans is not None else (
+            torch.tensor(0.5, dtype=torch.float64, device=dev),
+            torch.full((K, K), 1.0 / K, dtype=torch.float64, device=dev))
+        state = state.replace(trans=A, trans_weight=lam)
     if fixed:
         # start from the word likelihoods under the fixed globals
         state = sample_z1(lda, state, batch, generator)
@@ -684,7 +708,8 @@ def joint_loglik(hyper: Hyper, state: SamplerState, batch: Batch) -> dict[str, t
     lw = state.log_phi1[state.z1, batch.human]
     total_w = (lw * m).sum()
     if hyper.chain:
-        total_z = _chain.chain_loglik(state.z1, m, state.log_pi1, state.eps).sum()
+        total_z = _chain.chain_loglik(state.z1, m, state.log_pi1, state.eps,
+                                      _trans(state)).sum()
     else:
         total_z = (state.log_pi1.gather(1, state.z1) * m).sum()
     if hyper.use_objects and state.log_phi12 is not None:

@@ -35,6 +35,9 @@ class Hyper:
     ``object_chain``: the object-topics form a sticky chain of their own over each video's
     clips (switch probability eps2, same prior and starting value as eps), sampled in one block
     given z1; needs ``z1_objects="conditional"``.
+    ``transitions``: the action-topic chain's fresh draws come from pi_d with probability lam,
+    else from a learned K x K transition matrix A (rows under a symmetric
+    Dirichlet(``transition_prior``), lam under the Beta prior of eps); needs ``chain``.
     """
 
     n_action_topics: int
@@ -65,6 +68,8 @@ class Hyper:
     word_weight: float = 1.0
     object_sharing: float = 0.0
     object_chain: bool = False
+    transitions: bool = False
+    transition_prior: float = 0.5
 
     @property
     def v_dims(self) -> int:
@@ -173,6 +178,11 @@ class SamplerState:
     log_base12 : (P, No) float64 or None
         log of the shared object-topic base measure m_p (``Hyper.object_sharing`` > 0): the
         prior of phi12[k, p] is Dirichlet(beta12 + lambda m_p).
+    trans : (K, K) float64 or None
+        A, the learned transitions of the action-topic chain (``Hyper.transitions``): row j is
+        where a fresh draw after topic j goes when it does not come from pi_d.
+    trans_weight : () float64 or None
+        lam, the share of fresh draws that come from pi_d (``Hyper.transitions``).
     """
 
     z1: torch.Tensor
@@ -190,6 +200,8 @@ class SamplerState:
     eps: torch.Tensor | None = None
     eps2: torch.Tensor | None = None
     log_base12: torch.Tensor | None = None
+    trans: torch.Tensor | None = None
+    trans_weight: torch.Tensor | None = None
 
     def replace(self, **changes) -> SamplerState:
         return replace(self, **changes)

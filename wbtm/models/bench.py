@@ -151,6 +151,15 @@ def _benchmark(quick: bool) -> list[dict]:
     rows.append({"name": "wbtm_coherent_vs_paper", "value": t_fast / t_paper, "unit": "x",
                  "note": "default (coherent) sweep time / the paper's, measured in the same run"})
     del pb, ps
+    th, tb, tg, ts = _setup("wbtm", corpus, K, P, transitions=True)
+    t_trans = _sweep_time(th, tb, tg, ts, reps)
+    rows.append({"name": "wbtm_transitions_sweep", "value": t_trans, "unit": "s/sweep",
+                 "note": f"default WBTM sweep with learned topic transitions "
+                         f"(model.transitions=true); {scale}; CPU time (best wall "
+                         f"{_WALL[0]:.3f} s)"})
+    rows.append({"name": "wbtm_transitions_vs_default", "value": t_trans / t_fast, "unit": "x",
+                 "note": "sweep with learned transitions / the default's, same run"})
+    del tb, ts
     t_naive = _naive_sweep_time(hyper, batch, gen, state, naive_pos, reps)
     rows.append({"name": "wbtm_sweep_naive_time", "value": t_naive, "unit": "s/sweep",
                  "note": f"same sweep, naive O(N_d K) per clip time term (z1 scan timed on "

@@ -135,6 +135,13 @@ class TopicModelSpec:
         ``z1_objects = "conditional"`` (z2 can be summed out of the z1 update only while the
         clips' object-topics are independent). False: every clip draws its object-topic on its
         own (the paper).
+    transitions : bool
+        Learned topic transitions in the action-topic chain (needs ``sticky_chain``): a fresh
+        draw after topic j comes from pi1_d with probability lam, else from row j of a K x K
+        transition matrix A shared by all videos (docs/design.md, *Temporal coherence*); lam and
+        A are sampled every sweep. False: every fresh draw comes from pi1_d.
+    transition_prior : float
+        The symmetric Dirichlet concentration of each row of A (lam has the Beta prior of eps).
     """
 
     name: str = "wbtm"
@@ -167,6 +174,8 @@ class TopicModelSpec:
     word_temper: str = "none"
     object_sharing: float = 0.0
     object_chain: bool = False
+    transitions: bool = False
+    transition_prior: float = 0.5
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -292,6 +301,10 @@ def validate_spec(spec: TopicModelSpec) -> None:
                                              f"{WORD_TEMPERS}, found {spec.word_temper!r}")
     _check(spec.object_sharing >= 0, f"model.object_sharing: expected >= 0, "
                                      f"found {spec.object_sharing}")
+    _check(not spec.transitions or spec.sticky_chain,
+           "model.transitions: needs model.sticky_chain=true (they are the chain's switches)")
+    _check(spec.transition_prior > 0, f"model.transition_prior: expected > 0, "
+                                      f"found {spec.transition_prior}")
 
 
 def validate_train_spec(train: TrainSpec) -> None:

@@ -152,6 +152,9 @@ class TopicModel:
     switch_prob_, object_switch_prob_ : float or None
         The chains' switch probabilities (eps, eps2) averaged over the post-burn-in sweeps,
         used by inference; None without that chain.
+    trans_ : (K, K) float64 tensor or None, trans_weight_ : float or None
+        The learned transitions A and lam (``transitions``), averaged over the post-burn-in
+        sweeps, used by inference; None without them.
     sweeps_done_ : int
     history_ : list of dict (one row per sweep)
     assignments_ : list of Assignment of the training corpus (last sweep's topics)
@@ -206,7 +209,9 @@ class TopicModel:
                      switch_prior_a=s.switch_prior_a, switch_prior_b=s.switch_prior_b,
                      sample_switch=s.sample_switch, z1_objects=s.z1_objects,
                      word_weight=tau, object_sharing=s.object_sharing if s.use_objects else 0.0,
-                     object_chain=s.object_chain and s.use_objects)
+                     object_chain=s.object_chain and s.use_objects,
+                     transitions=s.transitions and s.sticky_chain,
+                     transition_prior=s.transition_prior)
 
     def _device(self) -> torch.device:
         dev = torch.device(self.train_spec.device)
@@ -282,7 +287,8 @@ class TopicModel:
             tempered time term; ``loglik/per_word``: log p(words | topics, phi) per word;
             ``loglik/time``; ``mh/accept_independence`` / ``mh/accept_random_walk``;
             ``topics/active``; ``topic_size/kNN``: fraction of clips per action-topic), images
-            every ``log_every`` sweeps (time tables, Sigma as a correlation matrix), top words
+            every ``log_every`` sweeps (time tables, Sigma as a correlation matrix, the learned
+            transitions), top words
             as text and the hparams at the end. Default: an in-memory monitor without a
             progress bar.
         checkpoint_dir : path, optional
@@ -309,6 +315,8 @@ class TopicModel:
         acc1 = torch.zeros(K, hyper.n_human_words, dtype=torch.float64, device=dev)
         acc12 = (torch.zeros(K, P, hyper.n_object_words, dtype=torch.float64, device=dev)
                  if hyper.use_objects else None)
+        acc_trans = (torch.zeros(K, K, dtype=torch.float64, device=dev)
+                     if hyper.transitions else None)
         n_acc = 0
         history: list[dict] = []
         if ckpt is not None and resume and ckpt.exists():
@@ -322,6 +330,8 @@ class TopicModel:
             acc1 = tensors["acc.n1"].to(dev)
             if acc12 is not None:
                 acc12 = tensors["acc.n12"].to(dev)
+            if acc_trans is not None:
+                acc_trans = tensors["acc.trans"].to(dev)
             n_acc = int(meta["n_acc"])
             start = int(meta["sweeps_done"])
             history = list(meta.get("history", []))
@@ -338,6 +348,8 @@ class TopicModel:
                        "acc.n1": acc1}
             if acc12 is not None:
                 tensors["acc.n12"] = acc12
+            if acc_trans is not None:
+                tensors["acc.trans"] = acc_trans
             save_checkpoint(ckpt, tensors, {**compat, "sweeps_done": done, "n_acc": n_acc,
                                             "history": history})
 
@@ -351,6 +363,8 @@ class TopicModel:
                 acc1 += n1
                 if acc12 is not None:
                     acc12 += n12
+                if acc_trans is not None:
+                    acc_trans += state.trans
                 n_acc += 1
             row = self._sweep_scalars(hyper, state, batch, info)
             history.append({"step": float(s + 1), **row})
@@ -362,7 +376,7 @@ class TopicModel:
                 checkpoint(s + 1)
         if start < tr.n_sweeps or not ckpt or not ckpt.exists():
             checkpoint(max(start, tr.n_sweeps))
-        self._finalise(hyper, state, batch, corpus, acc1, acc12, n_acc, history)
+        self._finalise(hyper, state, batch, corpus, acc1, acc12, acc_trans, n_acc, history)
         if start < tr.n_sweeps:
             self._log_images(monitor, state, tr.n_sweeps)
             monitor.text("top_words", self._top_words_text(), tr.n_sweeps)
@@ -390,6 +404,8 @@ class TopicModel:
         if hyper.object_chain:
             row["chain/object_switch_prob"] = float(state.eps2)
             row["chain/object_segments_per_video"] = _runs_per_video(state.z2, batch)
+        if hyper.transitions:
+            row["chain/transition_weight"] = float(state.trans_weight)
         if hyper.chain:
             row["chain/switch_prob"] = float(state.eps)
             row["chain/accept"] = info.accept_chain
@@ -409,8 +425,17 @@ class TopicModel:
         if state.sigma is not None:
             monitor.image("prior/sigma_correlation",
                           _correlation(state.sigma.cpu().numpy()), step)
+        if state.trans is not None:
+            monitor.image("chain/transitions", state.trans.cpu().numpy(), step)
 
-    def _finalise(self, hyper, state, batch, corpus, acc1, acc12, n_acc, history) -> None:
+    def _finalise(self, hyper, state, batch, corpus, acc1, acc12, acc_trans, n_acc,
+                  history) -> None:
+        if acc_trans is not None:
+            self.trans_ = acc_trans / n_acc if n_acc else state.trans
+        else:
+            self.trans_ = None
+        self.trans_weight_ = _post_burn_in_mean(history, self.train_spec.burn_in,
+                                                "chain/transition_weight", state.trans_weight)
         if n_acc == 0:  # resumed past the end with nothing accumulated: use the last state
             n1, n12 = _mom.word_counts(batch.human, batch.objects, batch.mask, batch.has_object,
                                        state.z1, state.z2, hyper.n_action_topics,
@@ -467,7 +492,9 @@ class TopicModel:
                                  log_phi1=mv(self.log_phi1_), log_phi12=mv(self.log_phi12_),
                                  mu=mv(self.mu_), sigma=mv(self.sigma_), time=time,
                                  eps=_scalar(self.switch_prob_, dev),
-                                 eps2=_scalar(self.object_switch_prob_, dev))
+                                 eps2=_scalar(self.object_switch_prob_, dev),
+                                 trans=None if self.trans_ is None else (
+                                     _scalar(self.trans_weight_, dev), self.trans_.to(dev)))
         return hyper, batch, gen, state
 
     def _sample(self, corpus: Corpus):
@@ -611,7 +638,7 @@ class TopicModel:
         """Write the fitted model (``wbtm.models.checkpoint`` format, no pickle)."""
         self._check_fitted()
         tensors = {"log_phi1": self.log_phi1_, "pair_mass": self.pair_mass_}
-        for name in ("log_phi12", "mu", "sigma"):
+        for name in ("log_phi12", "mu", "sigma", "trans"):
             val = getattr(self, name + "_")
             if val is not None:
                 tensors[name] = val
@@ -622,7 +649,8 @@ class TopicModel:
                 "train": self.train_spec.to_dict(), "n_human_words": self.n_human_words_,
                 "n_object_words": self.n_object_words_, "sweeps_done": self.sweeps_done_,
                 "word_weight": self.word_weight_, "switch_prob": self.switch_prob_,
-                "object_switch_prob": self.object_switch_prob_, "history": self.history_}
+                "object_switch_prob": self.object_switch_prob_,
+                "transition_weight": self.trans_weight_, "history": self.history_}
         return save_checkpoint(path, tensors, meta)
 
     @classmethod
@@ -650,6 +678,9 @@ class TopicModel:
         model.log_phi12_ = tensors["log_phi12"].to(dev) if "log_phi12" in tensors else None
         model.mu_ = tensors["mu"].to(dev) if "mu" in tensors else None
         model.sigma_ = tensors["sigma"].to(dev) if "sigma" in tensors else None
+        model.trans_ = tensors["trans"].to(dev) if "trans" in tensors else None
+        tw = meta.get("transition_weight")
+        model.trans_weight_ = None if tw is None else float(tw)
         model.pair_mass_ = tensors["pair_mass"].to(dev)
         model.time_ = (TimeTables(**{g: tensors[f"time.{g}"].to(dev) for g in _TIME_FIELDS})
                        if "time.log_after" in tensors else None)
