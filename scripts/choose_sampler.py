@@ -1,7 +1,9 @@
 """The sampler's ablation on a dataset's TRAINING split: each temporal-coherence change of WBTM
-on its own and all together, with the temporal weight c re-examined, over seeds.
+on its own and all together, with the temporal weight c re-examined, over seeds; and the HMM
+baseline's emission weight and sticky prior.
 
-For every configuration and seed it fits WBTM (or CaTM) on the training videos of each scene,
+For every configuration and seed it fits WBTM (or CaTM, or the HMM) on the training videos of
+each scene,
 infers them with the globals fixed and scores the training split under its own topic-to-class
 mapping: segments per video against the true count, Frame-Acc, Seg-Acc, Seg-AP. Nothing here
 looks at the test split, so its tables can choose defaults. Writes ``choose_sampler.json``
@@ -28,7 +30,9 @@ import torch
 
 # (method, paper, overrides): the single changes on top of the paper's model (c = 1, as the
 # paper's sampler was chosen); "all" is the default preset (every temporal-coherence switch on,
-# c = 0.3, docs/design.md); "(c=1)" marks the rows measured before c was chosen, at c = 1
+# c = 0.3, docs/design.md); "(c=1)" marks the rows measured before c was chosen, at c = 1; the
+# "hmm" rows override the paper's HMM (HMMSpec's defaults; "sticky": a self-transition
+# pseudo-count of 100)
 _C1 = {"temporal_weight": 1.0}
 CONFIGS = {
     "paper": ("wbtm", True, {}),
@@ -51,11 +55,18 @@ CONFIGS = {
     "all sharing=50 (c=1)": ("wbtm", False, {"object_sharing": 50.0, **_C1}),
     "all eps fixed 0.01": ("wbtm", False, {"sample_switch": False}),
     "all K=12": ("wbtm", False, {"n_action_topics": 12}),
+    "all transitions": ("wbtm", False, {"transitions": True}),
     "all K=15": ("wbtm", False, {"n_action_topics": 15}),
     "catm paper": ("catm", True, {}),
     "catm all": ("catm", False, {}),
     "catm all (c=1)": ("catm", False, _C1),
     "catm all K=12": ("catm", False, {"n_action_topics": 12}),
+    "catm all transitions": ("catm", False, {"transitions": True}),
+    "hmm": ("hmm", True, {}),
+    **{f"hmm w={w}": ("hmm", False, {"emission_weight": w}) for w in (0.5, 0.2, 0.1, 0.05)},
+    **{f"hmm w={w} sticky": ("hmm", False, {"emission_weight": w,
+                                            "self_transition_pseudocount": 100.0})
+       for w in (0.2, 0.05)},
 }
 
 
@@ -114,6 +125,7 @@ def main() -> None:
 
     from wbtm.cli.features import cache_path
     from wbtm.data import open_dataset
+    from wbtm.models.hmm import HMM, HMMSpec
     from wbtm.models.spec import TrainSpec, preset
     from wbtm.models.topic_model import TopicModel
 
@@ -133,17 +145,22 @@ def main() -> None:
         for name in configs:
             method, paper, overrides = CONFIGS[name]
             for seed in map(int, args.seeds.split(",")):
-                spec = preset(method, paper=paper, **overrides)
-                corpus = train if spec.use_objects else replace(train, n_object_words=0)
-                model = TopicModel(spec, TrainSpec(n_sweeps=args.sweeps,
-                                                   burn_in=args.sweeps // 2, seed=seed))
+                if method == "hmm":
+                    model, corpus = HMM(HMMSpec(**overrides, seed=seed)), train
+                else:
+                    spec = preset(method, paper=paper, **overrides)
+                    corpus = train if spec.use_objects else replace(train, n_object_words=0)
+                    model = TopicModel(spec, TrainSpec(n_sweeps=args.sweeps,
+                                                       burn_in=args.sweeps // 2, seed=seed))
                 t0 = time.perf_counter()
                 model.fit(corpus)
                 fit_s = time.perf_counter() - t0
                 row = {"scene": scene, "config": name, "seed": seed, "fit_s": round(fit_s, 1),
-                       "switch_prob": model.switch_prob_,
-                       "chain_accept": model.history_[-1].get("chain/accept"),
-                       **score(corpus.documents, model.infer(corpus), spec.n_action_topics)}
+                       "switch_prob": getattr(model, "switch_prob_", None),
+                       "chain_accept": (model.history_[-1].get("chain/accept")
+                                        if method != "hmm" else None),
+                       "transition_weight": getattr(model, "trans_weight_", None),
+                       **score(corpus.documents, model.infer(corpus), model.n_action_topics)}
                 rows.append(row)
                 print(json.dumps(row), flush=True)
                 (out / "choose_sampler.json").write_text(json.dumps(rows, indent=1))
