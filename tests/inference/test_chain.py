@@ -116,11 +116,14 @@ def test_forward_falls_back_to_log_space_when_the_scaled_filter_underflows(monke
     assert calls == [1]
 
 
-def _enumerated(log_emit, log_pi, eps, L, extra=None):
+def _enumerated(log_emit, log_pi, eps, L, extra=None, chain_logp=None):
+    """Every sequence of length L and its posterior probability; ``chain_logp(z, log_pi, eps)``
+    is the chain's prior (default the plain chain's)."""
     K = log_pi.shape[-1]
+    chain_logp = chain_logp or _brute_chain_logp
     keys, lps = [], []
     for z in itertools.product(range(K), repeat=L):
-        lp = _brute_chain_logp(z, log_pi, eps) + sum(float(log_emit[n, z[n]]) for n in range(L))
+        lp = chain_logp(z, log_pi, eps) + sum(float(log_emit[n, z[n]]) for n in range(L))
         if extra is not None:
             lp += extra(z)
         keys.append(z)
@@ -129,33 +132,46 @@ def _enumerated(log_emit, log_pi, eps, L, extra=None):
     return keys, np.exp(lps - np.logaddexp.reduce(lps))
 
 
+def _replicated(log_emit, log_pi, lengths, seed):
+    """One video's emissions as two videos of ``lengths`` side by side, repeated over N_CHAINS
+    rows: (L, emit (C, V, K) time-major, pi, mask (C, V), uniforms (C, V, 2))."""
+    C, K = log_emit.shape[1:]
+    L = torch.tensor(lengths).repeat(N_CHAINS)
+    V = L.numel()
+    emit = log_emit.expand(V, C, K).transpose(0, 1).clone()
+    pi = log_pi.expand(V, K).clone()
+    mask = (torch.arange(C)[None] < L[:, None]).T
+    u = torch.rand(V, C, 2, dtype=torch.float64, generator=torch.Generator().manual_seed(seed))
+    return L, emit, pi, mask, u.transpose(0, 1)
+
+
+def _check_against_enumeration(z, lengths, enumerate_length, label, wrong):
+    """z (C, V) from :func:`_replicated` rows against the enumerated posterior of each length
+    (chi-square); a wrong kernel must be rejected."""
+    z = z.T.numpy()
+    for i, length in enumerate(lengths):
+        rows = z[i::len(lengths)]
+        keys, probs = enumerate_length(length)
+        assert np.all(rows[:, length:] == 0)
+        p = _chi2(rows[:, :length], keys, probs)
+        print(f"{label}length {length} wrong={wrong}: chi2 p {p:.3g}")
+        assert (p < 1e-10) if wrong else (p > 1e-4)
+
+
 @pytest.mark.parametrize("wrong", [False, True])
 def test_backward_sampling_matches_enumerated_posterior(wrong):
     rng = np.random.default_rng(1)
     K, eps = 3, 0.3
     log_emit, log_pi = _random_chain_problem(rng, 1, 4, K)
-    # two videos of different lengths side by side, repeated over N_CHAINS rows
-    L = torch.tensor([4, 2]).repeat(N_CHAINS)
-    V = L.numel()
-    emit = log_emit.expand(V, 4, K).clone()
-    pi = log_pi.expand(V, K).clone()
-    mask = torch.arange(4)[None] < L[:, None]
+    L, emit, pi, mask, u = _replicated(log_emit, log_pi, (4, 2), seed=2)
     e = torch.tensor(eps, dtype=torch.float64)
-    alpha, _ = chain.forward(emit.transpose(0, 1), pi, e, mask.T)
-    g = torch.Generator().manual_seed(2)
-    u = torch.rand(V, 4, 2, dtype=torch.float64, generator=g)
+    alpha, _ = chain.forward(emit, pi, e, mask)
     if wrong:  # sampling each clip from its filter alone ignores the chain's coupling
-        z = chain.backward_sample(alpha, pi, torch.tensor(1.0, dtype=torch.float64), L,
-                                  u.transpose(0, 1))
+        z = chain.backward_sample(alpha, pi, torch.tensor(1.0, dtype=torch.float64), L, u)
     else:
-        z = chain.backward_sample(alpha, pi, e, L, u.transpose(0, 1))
-    z = z.T.numpy()
-    for length, rows in ((4, z[0::2]), (2, z[1::2])):
-        keys, probs = _enumerated(log_emit[0], log_pi[0], eps, length)
-        assert np.all(rows[:, length:] == 0)
-        p = _chi2(rows[:, :length], keys, probs)
-        print(f"length {length} wrong={wrong}: chi2 p {p:.3g}")
-        assert (p < 1e-10) if wrong else (p > 1e-4)
+        z = chain.backward_sample(alpha, pi, e, L, u)
+    _check_against_enumeration(
+        z, (4, 2), lambda length: _enumerated(log_emit[0], log_pi[0], eps, length), "", wrong)
 
 
 def _time_problem(seed=0):
@@ -436,27 +452,17 @@ def test_backward_sampling_with_transitions_matches_enumerated_posterior(wrong):
     log_emit, log_pi = _random_chain_problem(rng, 1, 4, K)
     trans = _trans_problem(rng, K)
     trans = (torch.tensor(0.1, dtype=torch.float64), trans[1])
-    L = torch.tensor([4, 3]).repeat(N_CHAINS)
-    V = L.numel()
-    emit = log_emit.expand(V, 4, K).clone()
-    pi = log_pi.expand(V, K).clone()
-    mask = torch.arange(4)[None] < L[:, None]
+    L, emit, pi, mask, u = _replicated(log_emit, log_pi, (4, 3), seed=22)
     e = torch.tensor(eps, dtype=torch.float64)
-    alpha, _ = chain.forward(emit.transpose(0, 1), pi, e, mask.T, trans)
-    u = torch.rand(V, 4, 2, dtype=torch.float64, generator=torch.Generator().manual_seed(22))
-    z = chain.backward_sample(alpha, pi, e, L, u.transpose(0, 1), None if wrong else trans)
-    z = z.T.numpy()
-    for length, rows in ((4, z[0::2]), (3, z[1::2])):
-        keys, lps = [], []
-        for zz in itertools.product(range(K), repeat=length):
-            keys.append(zz)
-            lps.append(_brute_trans_logp(zz, log_pi[0], eps, trans)
-                       + sum(float(log_emit[0, n, zz[n]]) for n in range(length)))
-        lps = np.array(lps)
-        assert np.all(rows[:, length:] == 0)
-        p = _chi2(rows[:, :length], keys, np.exp(lps - np.logaddexp.reduce(lps)))
-        print(f"transitions, length {length} wrong={wrong}: chi2 p {p:.3g}")
-        assert (p < 1e-10) if wrong else (p > 1e-4)
+    alpha, _ = chain.forward(emit, pi, e, mask, trans)
+    z = chain.backward_sample(alpha, pi, e, L, u, None if wrong else trans)
+
+    def chain_logp(z, log_pi, eps):
+        return _brute_trans_logp(z, log_pi, eps, trans)
+
+    _check_against_enumeration(
+        z, (4, 3), lambda length: _enumerated(log_emit[0], log_pi[0], eps, length,
+                                              chain_logp=chain_logp), "transitions, ", wrong)
 
 
 def test_transition_sources_are_drawn_with_their_exact_probabilities():

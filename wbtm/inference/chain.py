@@ -88,8 +88,7 @@ def forward(log_emit: torch.Tensor, log_pi: torch.Tensor, eps: torch.Tensor,
     else:  # alpha[n - 1] sums to 1: eps lam pi + alpha[n - 1] @ ((1 - eps) I + eps (1 - lam) A)
         lam, A = trans[0].to(dt), trans[1].to(dt)
         fresh = e * lam * pi
-        move = torch.diagonal_scatter(e * (1.0 - lam) * A,
-                                      torch.diagonal(e * (1.0 - lam) * A) + stay)
+        move = e * (1.0 - lam) * A + stay * torch.eye(K, dtype=dt, device=alpha.device)
     for n in range(C):  # alpha[n] holds the emissions until it is overwritten by the filter
         a = alpha[n]
         if n == 0:
@@ -278,12 +277,9 @@ def source_counts(z: torch.Tensor, mask: torch.Tensor, log_pi: torch.Tensor, eps
     V, C = z.shape
     K = log_pi.shape[-1]
     dt = torch.float64
-    e, lam, A = eps.to(dt), trans[0].to(dt), trans[1].to(dt)
     j, k = z[:, :-1], z[:, 1:]
     real = mask[:, 1:]
-    w_keep = (1.0 - e) * (j == k).to(dt)
-    w_pi = e * lam * log_pi.exp().gather(1, k)
-    w_move = e * (1.0 - lam) * A[j, k]
+    w_keep, w_pi, w_move = _source_weights(z, log_pi.to(dt), eps, trans)
     u = torch.rand(V, max(C - 1, 0), dtype=dt, device=z.device, generator=generator)
     u.mul_(w_keep + w_pi + w_move)
     is_pi = (u >= w_keep) & (u < w_keep + w_pi) & real
@@ -293,6 +289,18 @@ def source_counts(z: torch.Tensor, mask: torch.Tensor, log_pi: torch.Tensor, eps
     from_pi.scatter_add_(1, k, is_pi.to(dt))
     moves = torch.bincount((j * K + k)[is_move], minlength=K * K).to(dt).view(K, K)
     return from_pi, moves, is_pi.sum().to(dt)
+
+
+def _source_weights(z: torch.Tensor, log_pi: torch.Tensor, eps: torch.Tensor,
+                    trans: Transitions) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """(V, C - 1) each: the joint weight of transition n -> n + 1 (j -> k) and its source, kept
+    ((1 - eps) [k = j]), fresh from pi_d (eps lam pi_dk) or moved along A (eps (1 - lam) A_jk);
+    their sum is p(z_{n+1} | z_n)."""
+    dt = log_pi.dtype
+    e, lam, A = eps.to(dt), trans[0].to(dt), trans[1].to(dt)
+    j, k = z[:, :-1], z[:, 1:]
+    return ((1.0 - e) * (j == k).to(dt), e * lam * log_pi.exp().gather(1, k),
+            e * (1.0 - lam) * A[j, k])
 
 
 def sample_transitions(moves: torch.Tensor, n_pi: torch.Tensor, prior: float, prior_a: float,
@@ -311,11 +319,8 @@ def chain_loglik(z: torch.Tensor, mask: torch.Tensor, log_pi: torch.Tensor,
     """log p(z | pi, eps) per video (V,), switch indicators summed out (``trans``: learned
     transitions, :func:`forward`)."""
     if trans is not None:
-        dt = log_pi.dtype
-        e, lam, A = eps.to(dt), trans[0].to(dt), trans[1].to(dt)
-        j, k = z[:, :-1], z[:, 1:]
-        p = ((1.0 - e) * (j == k).to(dt) + e * lam * log_pi.exp().gather(1, k)
-             + e * (1.0 - lam) * A[j, k])
+        w_keep, w_pi, w_move = _source_weights(z, log_pi, eps, trans)
+        p = w_keep + w_pi + w_move
         return log_pi.gather(1, z[:, :1]).squeeze(1) + (torch.log(p) * mask[:, 1:]).sum(-1)
     jumps, stays = transition_counts(z, mask, log_pi.shape[-1])
     e = eps.to(log_pi.dtype)

@@ -276,8 +276,7 @@ def _pi_counts(hyper: Hyper, state: SamplerState, batch: Batch, generator: torch
     if hyper.chain and hyper.transitions:
         n1, moves, n_pi = _chain.source_counts(state.z1, batch.mask, state.log_pi1, state.eps,
                                                _trans(state), generator)
-        n_trans = (batch.n_clips - 1).clamp_min(0).sum().to(torch.float64)
-        switches, sources = (n_pi + moves.sum(), n_trans), (moves, n_pi)
+        switches, sources = (n_pi + moves.sum(), _n_transitions(batch)), (moves, n_pi)
     elif hyper.chain:
         n1, switches = _fresh(state.z1, batch, hyper.n_action_topics, state.log_pi1, state.eps,
                               generator)
@@ -294,8 +293,12 @@ def _fresh(z: torch.Tensor, batch: Batch, n_topics: int, log_pi: torch.Tensor,
     jumps, stays = _chain.transition_counts(z, batch.mask, n_topics)
     fresh = _chain.fresh_counts(stays, log_pi, eps, generator)
     first = batch.mask[:, 0].to(torch.float64).sum()
-    n_trans = (batch.n_clips - 1).clamp_min(0).sum().to(torch.float64)
-    return jumps + fresh, (jumps.sum() - first + fresh.sum(), n_trans)
+    return jumps + fresh, (jumps.sum() - first + fresh.sum(), _n_transitions(batch))
+
+
+def _n_transitions(batch: Batch) -> torch.Tensor:
+    """Clip-to-clip transitions in the corpus (each video's clips less one), float64."""
+    return (batch.n_clips - 1).clamp_min(0).sum().to(torch.float64)
 
 
 def sample_pi(hyper: Hyper, state: SamplerState, batch: Batch, generator: torch.Generator,
