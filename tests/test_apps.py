@@ -6,6 +6,7 @@ it accepts; the log file holds the log; every run directory gets a ``summary.jso
 from __future__ import annotations
 
 import json
+import logging
 import subprocess
 import sys
 from pathlib import Path
@@ -248,3 +249,18 @@ def test_watch_prints_an_infinite_threshold_with_what_to_do(bundle, tmp_path):
     assert summary["app"] == "wbtm-watch" and summary["threshold"] == "inf"
     assert summary["frames"] == 60 and summary["reminders"] == []
     assert summary["outputs"]["events"] == str(run / "events.jsonl")
+
+
+def test_train_says_when_its_calibration_never_claims(tmp_path, caplog):
+    """A model under which no training video misses a topic (the test double puts every clip
+    in topic 0) gives no claim to calibrate on: threshold +inf, and wbtm-train says so."""
+    from tests.eval.test_protocol import OneTopic, make_scene
+    from wbtm.cli.train import _calibrate
+    from wbtm.detection.spec import DetectSpec
+
+    with caplog.at_level(logging.INFO, logger="wbtm.cli.train"):
+        out = _calibrate(OneTopic(), make_scene().train, DetectSpec(), tmp_path / "cal.json")
+    assert out["threshold"] == "inf" and (tmp_path / "cal.json").is_file()
+    assert "claimed rightly on 0% of the first, wrongly on 0% of the second" in caplog.text
+    assert 'no claim threshold beats answering "none"' in caplog.text
+    assert "threshold=<value> forces one" in caplog.text

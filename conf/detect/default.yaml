@@ -15,6 +15,7 @@ forgotten_share: 0.5         # expected share of activities with a forgotten act
 train_forgotten_share: 0.0   # expected share of training videos with a forgotten action themselves
 presence_range: [0.2, 0.8]   # topics present in this share of training videos can be forgotten
 threshold_videos: forgotten  # calibration=labelled: forgotten | all training videos
+calibration_folds: 10        # pseudo: structure learned without the video's fold (0: in-sample)
 locate:
   method: slic               # slic | felzenszwalb | none (return the query's object box as is)
   n_segments: 300

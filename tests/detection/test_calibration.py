@@ -12,11 +12,13 @@ from wbtm.detection.calibration import (
     VideoTruth,
     choose_threshold,
     cut_run,
+    held_out_structures,
     labelled_accuracy,
     pseudo_calibration,
     pseudo_queries,
     weighted_accuracy,
 )
+from wbtm.detection.detect import detect
 from wbtm.detection.detector import Detector
 from wbtm.detection.ranking import learn_structure
 from wbtm.detection.segments import label_assignment
@@ -140,6 +142,44 @@ def test_pseudo_calibration_and_the_labelled_check():
     check = labelled_accuracy(negatives, bank, lambda n: truth.get(n, VideoTruth()), -math.inf)
     assert check in (0.0, 1.0)
     assert labelled_accuracy(negatives, bank, lambda n: VideoTruth(), 0.0) is None
+
+
+def test_held_out_structures_leave_each_video_s_fold_out():
+    a = oracle(SPLIT)
+    s = learn_structure(SPLIT, a, 5)
+    assert all(h is s for h in held_out_structures(SPLIT, a, s, 0, 1.0))
+    # two folds: videos 0, 2, 4 (full0, full2, other1) learn from full1 and other0, where
+    # topic 4 is in one video of two; 1, 3 from full0, full2, other1 (one of three)
+    two = held_out_structures(SPLIT, a, s, 2, 1.0)
+    assert two[0] is two[2] is two[4] and two[1] is two[3]
+    assert two[0].n_videos == 2 and two[0].base_rate[4] == pytest.approx(1 / 2)
+    assert two[1].n_videos == 3 and two[1].base_rate[4] == pytest.approx(1 / 3)
+    # more folds than videos: leave one out
+    loo = held_out_structures(SPLIT, a, s, 50, 1.0)
+    for i, h in enumerate(loo):
+        ref = learn_structure(SPLIT[:i] + SPLIT[i + 1:], a[:i] + a[i + 1:], 5)
+        np.testing.assert_array_equal(h.presence_coef, ref.presence_coef)
+        np.testing.assert_array_equal(h.log_before, ref.log_before)
+        assert h.n_videos == 4
+
+
+def test_pseudo_calibration_ranks_each_video_without_its_fold():
+    """With folds, every untouched video is ranked with the structure learned without it:
+    other0 then sees topic 4 in one video of four instead of two of five, so its evidence for
+    the missing topic 2, and its score, change."""
+    a = oracle(SPLIT)
+    spec = DetectSpec(time_weights=(1.0,), calibration_folds=5)
+    bank = SegmentBank.from_corpus(Corpus(tuple(SPLIT), 1), a)
+    s = learn_structure(SPLIT, a, 5)
+    _, negatives = pseudo_calibration(SPLIT, a, bank, spec, oracle, s)
+    _, in_sample = pseudo_calibration(SPLIT, a, bank, DetectSpec(time_weights=(1.0,),
+                                                                 calibration_folds=0),
+                                      oracle, s)
+    held = held_out_structures(SPLIT, a, s, 5, 1.0)
+    for d, x, h, neg in zip(SPLIT, a, held, negatives, strict=True):
+        assert neg.score == pytest.approx(detect(d, x, bank, spec, h,
+                                                 exclude_video=d.name).score)
+    assert negatives[3].score != pytest.approx(in_sample[3].score)
 
 
 def test_detector_from_training_with_labels_only_where_there_are_any():

@@ -86,6 +86,9 @@ def test_overrides_and_validation():
         DetectSpec(train_forgotten_share=1.0)
     with pytest.raises(ValueError, match="detect.presence_range"):
         DetectSpec(presence_range=(0.9, 0.1))
+    for folds in (-1, 1):
+        with pytest.raises(ValueError, match="detect.calibration_folds"):
+            DetectSpec(calibration_folds=folds)
     with pytest.raises(Exception, match="unknown_key"):
         compose({"unknown_key": 1})
 

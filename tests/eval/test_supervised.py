@@ -13,7 +13,7 @@ from wbtm.eval.spec import EvalSpec
 from wbtm.eval.supervised import PSEUDO_COUNT, SupervisedHMM
 from wbtm.features.corpus import MISSING_WORD, Document
 
-from .test_protocol import make_doc, make_scene
+from .test_protocol import ONE_STRUCTURE, make_doc, make_scene
 
 
 def _doc(name, classes, human, objects=None):
@@ -93,7 +93,7 @@ def test_supervised_segments_come_from_the_words_not_the_labels(tmp_path):
     spec = EvalSpec(methods=("wbtm",), seeds=(0,), oracle="supervised", n_pictures=0,
                     write_predictions=False)
     # the fixture's words name the classes: the decode is the truth and detection the oracle's
-    r = evaluate_run(None, make_scene(), spec, DetectSpec(), "supervised", 0)
+    r = evaluate_run(None, make_scene(), spec, ONE_STRUCTURE, "supervised", 0)
     assert r.metrics == pytest.approx(
         {"seg_acc": 1.0, "seg_ap": 1.0, "frame_acc": 1.0, "fa_acc": 1.0, "fo_acc": None})
     # the full test video says class 1's word throughout: decoded as class 1, frames of classes
@@ -102,7 +102,7 @@ def test_supervised_segments_come_from_the_words_not_the_labels(tmp_path):
     mute = make_doc("test_full", [1, 2, 3])
     mute = replace(mute, human_words=np.zeros_like(mute.human_words))
     scene = replace(scene, test=replace(scene.test, documents=(mute,) + scene.test.documents[1:]))
-    r = evaluate_run(None, scene, spec, DetectSpec(), "supervised", 0)
+    r = evaluate_run(None, scene, spec, ONE_STRUCTURE, "supervised", 0)
     assert r.metrics["frame_acc"] < 1.0 and r.metrics["fa_acc"] < 1.0
     out = run_protocol([make_scene()], lambda *a: None, spec, DetectSpec(), tmp_path)
     assert list(out) == ["supervised"] and out["supervised"]["office"]["seeds"] == 1

@@ -14,6 +14,7 @@ model's own generative process (``generate.*``), which needs no data at all.
 from __future__ import annotations
 
 import logging
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -99,6 +100,10 @@ def load_corpora(cfg: Any, model_spec: Any) -> dict[str, Any]:
     return {"generated": corpus}
 
 
+def _share(x: float | None) -> str:
+    return "-" if x is None else f"{100 * x:.0f}%"
+
+
 def _calibrate(model: Any, corpus: Any, spec: Any, path: Path) -> dict[str, Any]:
     """Calibrate detection on the training corpus and write ``calibration.json``; the summary's
     fields (nothing for a corpus detection cannot run on)."""
@@ -113,8 +118,13 @@ def _calibrate(model: Any, corpus: Any, spec: Any, path: Path) -> dict[str, Any]
     cal = Detector.for_estimator(model, corpus, spec).calibration
     save_calibration(path, cal, spec)
     log.info("%s: claim threshold %s, time weight %s (%d pseudo-forgotten, %d untouched "
-             "training videos)", path, cal.threshold, cal.time_weight, cal.n_positive,
-             cal.n_negative)
+             "training videos; claimed rightly on %s of the first, wrongly on %s of the second)",
+             path, cal.threshold, cal.time_weight, cal.n_positive, cal.n_negative,
+             _share(cal.recall), _share(cal.false_alarms))
+    if cal.threshold == math.inf:
+        log.warning("%s: on the training videos no claim threshold beats answering \"none\", "
+                    "so wbtm-watch with this model never reminds (its threshold=<value> forces "
+                    "one)", path)
     return {"calibration": str(path), "threshold": threshold_for_json(cal.threshold)}
 
 

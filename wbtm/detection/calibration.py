@@ -9,12 +9,16 @@ Two rules:
   ``presence_range`` of the training videos (the actions a person can forget) is cut out,
   frames and clips, and the times renormalised (:func:`cut_run`); the cut videos are inferred
   again with the learned globals fixed (the caller's ``infer``), and Algorithm 1 runs on them
-  without retrieving from their source video. A pseudo query succeeds when the claimed
-  segment has the cut topic; an untouched training video succeeds when it claims "none". The
-  threshold (and the time weight, among ``time_weights``) maximises the accuracy weighted by
-  ``forgotten_share``. The proxy is optimistic (the videos were in training; the clips at the
-  seam were computed on the frames that were cut): :func:`labelled_accuracy` measures how much
-  where a dataset has labelled forgotten videos.
+  without retrieving from their source video. Each untouched video, and every pseudo query cut
+  from it, is ranked with a structure learned without that video's fold
+  (``spec.calibration_folds``, :func:`held_out_structures`), so that the presence evidence is
+  what a new video gets and not what the video itself taught the structure. A pseudo query
+  succeeds when the claimed segment has the cut topic; an untouched training video succeeds
+  when it claims "none". The threshold (and the time weight, among ``time_weights``) maximises
+  the accuracy weighted by ``forgotten_share``. The proxy is optimistic (the videos' topics are
+  the model's in-sample inference; the clips at the seam were computed on the frames that were
+  cut): :func:`labelled_accuracy` measures how much where a dataset has labelled forgotten
+  videos.
 * **labelled** (:func:`labelled_threshold`, the paper): FA-Acc of Algorithm 1 on the training
   videos with a forgotten action.
 
@@ -31,7 +35,7 @@ import numpy as np
 
 from wbtm.detection.bank import SegmentBank
 from wbtm.detection.detect import Detection, apply_threshold, detect
-from wbtm.detection.ranking import Structure
+from wbtm.detection.ranking import Structure, learn_structure
 from wbtm.detection.segments import smooth_runs
 from wbtm.detection.spec import DetectSpec
 from wbtm.features.corpus import Document
@@ -42,7 +46,8 @@ __all__ = ["FORGOTTEN_FRACTION", "VideoTruth", "Calibration", "threshold_for_jso
            "forgotten_correct",
            "retrieved_labels", "weighted_accuracy", "choose_threshold", "labelled_threshold",
            "cut_run",
-           "pseudo_queries", "pseudo_calibration", "labelled_accuracy"]
+           "pseudo_queries", "held_out_structures", "pseudo_calibration",
+           "labelled_accuracy"]
 
 FORGOTTEN_FRACTION = 0.5
 """A returned forgotten segment is correct when more than 50% of it is the forgotten action."""
@@ -306,6 +311,24 @@ def pseudo_queries(documents: Sequence[Document], assignments: Sequence[Assignme
     return out
 
 
+def held_out_structures(documents: Sequence[Document], assignments: Sequence[Assignment],
+                        structure: Structure, folds: int, l2: float) -> list[Structure]:
+    """Per training video, the structure its calibration ranks with: learned, like
+    ``structure``, from the videos outside its fold (video i is in fold i mod ``folds``, at most
+    one fold per video); ``folds`` 0 (or fewer than two videos): ``structure`` itself for all."""
+    n = len(documents)
+    folds = min(folds, n)
+    if folds < 2:
+        return [structure] * n
+    n_obj = 0 if structure.log_object is None else int(structure.log_object.shape[1])
+    fold_of = np.arange(n) % folds
+    learned = [learn_structure([d for d, f in zip(documents, fold_of, strict=True) if f != i],
+                               [a for a, f in zip(assignments, fold_of, strict=True) if f != i],
+                               structure.n_topics, n_obj, structure.min_run_clips, l2)
+               for i in range(folds)]
+    return [learned[f] for f in fold_of]
+
+
 def pseudo_calibration(documents: Sequence[Document], assignments: Sequence[Assignment],
                        bank: SegmentBank, spec: DetectSpec, infer: Infer,
                        structure: Structure | None = None,
@@ -317,14 +340,17 @@ def pseudo_calibration(documents: Sequence[Document], assignments: Sequence[Assi
                          "videos' Structure (which topics a person can forget)")
     queries = pseudo_queries(documents, assignments, structure, spec)
     cut_assign = list(infer([q for q, _, _ in queries])) if queries else []
+    held_out = held_out_structures(documents, assignments, structure, spec.calibration_folds,
+                                   spec.presence_l2)
+    of_video = dict(zip((d.name for d in documents), held_out, strict=True))
     weights = spec.time_weights if spec.ranking == "structure" and spec.time_weights \
         else (spec.time_weight,)
     best = None
     for w in weights:
         s = replace(spec, time_weight=w)
-        pos = [detect(q, a, bank, s, structure, estimator, exclude_video=src)
+        pos = [detect(q, a, bank, s, of_video[src], estimator, exclude_video=src)
                for (q, src, _), a in zip(queries, cut_assign, strict=True)]
-        neg = [detect(d, a, bank, s, structure, estimator, exclude_video=d.name)
+        neg = [detect(d, a, bank, s, of_video[d.name], estimator, exclude_video=d.name)
                for d, a in zip(documents, assignments, strict=True)]
         scores = [d.score for d in pos + neg]
         ok = [d.action_topic == k for d, (_, _, k) in zip(pos, queries, strict=True)] \

@@ -71,6 +71,12 @@ class DetectSpec:
         share range of training videos (the ones a person can forget).
     threshold_videos : {"forgotten", "all"}
         ``calibration="labelled"``: the training videos it is chosen on.
+    calibration_folds : int
+        ``calibration="pseudo"``: each training video, and the pseudo queries cut from it, is
+        ranked with a structure learned without its fold of the training videos (split into
+        this many folds, or one per video when there are fewer), so that the calibration sees
+        the presence evidence as a new video gets it; 0: one structure learned from every
+        training video, the video's own included.
     locate : LocateSpec
         Locating the object in the last frame.
     """
@@ -90,6 +96,7 @@ class DetectSpec:
     train_forgotten_share: float = 0.0
     presence_range: tuple[float, float] = (0.2, 0.8)
     threshold_videos: str = "forgotten"
+    calibration_folds: int = 10
     locate: LocateSpec = field(default_factory=LocateSpec)
 
     def __post_init__(self) -> None:
@@ -104,6 +111,9 @@ class DetectSpec:
         if self.claim_score == "presence" and self.ranking != "structure":
             raise ValueError("detect.claim_score: 'presence' needs detect.ranking='structure' "
                              f"(found {self.ranking!r}); use claim_score=forget_score")
+        if self.calibration_folds < 0 or self.calibration_folds == 1:
+            raise ValueError(f"detect.calibration_folds: expected 0 or >= 2, found "
+                             f"{self.calibration_folds}")
         if self.top_tuples < 1 or self.min_run_clips < 1:
             raise ValueError(f"detect.top_tuples / min_run_clips: expected >= 1, found "
                              f"{self.top_tuples} / {self.min_run_clips}")
