@@ -314,8 +314,9 @@ def pseudo_queries(documents: Sequence[Document], assignments: Sequence[Assignme
 def held_out_structures(documents: Sequence[Document], assignments: Sequence[Assignment],
                         structure: Structure, folds: int, l2: float) -> list[Structure]:
     """Per training video, the structure its calibration ranks with: learned, like
-    ``structure``, from the videos outside its fold (video i is in fold i mod ``folds``, at most
-    one fold per video); ``folds`` 0 (or fewer than two videos): ``structure`` itself for all."""
+    ``structure``, from the videos outside its fold (video i is in fold i mod ``folds``; one
+    fold per video when there are fewer videos); ``folds`` 0 (or fewer than two videos):
+    ``structure`` itself for all."""
     n = len(documents)
     folds = min(folds, n)
     if folds < 2:
