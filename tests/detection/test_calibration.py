@@ -9,6 +9,7 @@ import pytest
 
 from wbtm.detection.bank import SegmentBank
 from wbtm.detection.calibration import (
+    Calibration,
     VideoTruth,
     choose_threshold,
     cut_run,
@@ -180,6 +181,21 @@ def test_pseudo_calibration_ranks_each_video_without_its_fold():
         assert neg.score == pytest.approx(detect(d, x, bank, spec, h,
                                                  exclude_video=d.name).score)
     assert negatives[3].score != pytest.approx(in_sample[3].score)
+
+
+def test_the_labelled_check_of_a_stored_calibration_ranks_as_the_calibration_did():
+    """other0 (called forgetful: class 2) scores -0.541 under the structure of all five videos
+    and -0.470 under the one learned without it, and its claim of 2 is right (retrieved from
+    full*). At a stored threshold of -0.5 the check claims only with the held-out structure."""
+    a = oracle(SPLIT)
+    corpus = Corpus(tuple(SPLIT), 1)
+    truth = {"other0": VideoTruth(2)}
+    stored = Calibration(-0.5, 1.0, "pseudo")
+    for folds, check in ((10, 1.0), (0, 0.0)):
+        det = Detector.from_training(corpus, a, DetectSpec(calibration_folds=folds), oracle, 5,
+                                     truth_of=lambda n: truth.get(n, VideoTruth()),
+                                     calibration=stored)
+        assert det.labelled_check == check
 
 
 def test_detector_from_training_with_labels_only_where_there_are_any():

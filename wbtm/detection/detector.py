@@ -20,6 +20,7 @@ from wbtm.detection.calibration import (
     Calibration,
     Infer,
     VideoTruth,
+    held_out_structures,
     labelled_accuracy,
     labelled_threshold,
     pseudo_calibration,
@@ -92,10 +93,11 @@ class Detector:
                                       "none" if t is None else "labelled")
         spec = replace(spec, time_weight=calibration.time_weight)
         if truth_of is not None and calibration.rule == "pseudo":
-            if negatives is None:
-                negatives = [detect(d, a, bank, spec, structure, estimator,
-                                    exclude_video=d.name) for d, a in zip(docs, assigns,
-                                                                          strict=True)]
+            if negatives is None:  # a stored calibration: its videos ranked as it ranked them
+                held = held_out_structures(docs, assigns, structure, spec.calibration_folds,
+                                           spec.presence_l2)
+                negatives = [detect(d, a, bank, spec, h, estimator, exclude_video=d.name)
+                             for d, a, h in zip(docs, assigns, held, strict=True)]
             check = labelled_accuracy(negatives, bank, truth, calibration.threshold)
         return cls(spec, bank, structure, calibration, estimator, check)
 
