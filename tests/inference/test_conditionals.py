@@ -281,3 +281,20 @@ def test_temporal_weights_hand_worked():
     np.testing.assert_allclose(temporal_weights(n, 2.0, "constant"), [2.0, 2.0])
     batch = make_batch(Corpus((doc, wide), 1, 0), False, 1.0, "clip_overlap")
     np.testing.assert_allclose(batch.temporal_weight.numpy(), [0.05, 1.0])
+
+
+def test_word_weight_scale_hand_worked():
+    """tau = scale x step / clip length, the median over documents, capped at 1; "none": 1."""
+    from wbtm.features.corpus import Corpus, Document
+    from wbtm.models.params import word_weight
+
+    def doc(name, length):
+        s = np.arange(11)
+        return Document(name, np.zeros(11, np.int64), np.linspace(0.05, 0.95, 11),
+                        frame_ranges=np.stack([s, s + length], 1))
+
+    corpus = Corpus((doc("a", 20), doc("b", 20), doc("c", 4)), 1, 0)
+    assert word_weight(corpus, "clip_overlap") == pytest.approx(1 / 20)
+    assert word_weight(corpus, "clip_overlap", 4.0) == pytest.approx(4 / 20)
+    assert word_weight(corpus, "clip_overlap", 40.0) == 1.0
+    assert word_weight(corpus, "none", 4.0) == 1.0

@@ -214,6 +214,8 @@ def test_validation_messages():
                                            corpus.n_object_words))
     with pytest.raises(ValueError, match="n_action_topics"):
         TopicModel(replace(spec, n_action_topics=1), QUICK).fit(corpus)
+    with pytest.raises(ValueError, match="word_temper_scale: expected > 0, found 0"):
+        TopicModel(replace(spec, word_temper_scale=0.0), QUICK).fit(corpus)
     nob = Corpus(tuple(replace(d, object_words=None) for d in corpus.documents),
                  corpus.n_human_words, 0)
     with pytest.raises(ValueError, match="use_objects"):

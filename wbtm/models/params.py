@@ -28,12 +28,13 @@ def own_frame_share(document: Document) -> float:
     return 1.0 if length <= 0 else float(np.clip(step / length, 1e-6, 1.0))
 
 
-def word_weight(corpus: Corpus, mode: str) -> float:
-    """tau, the exponent of every word likelihood: the median :func:`own_frame_share` of the
-    documents (``"clip_overlap"``) or 1 (``"none"``)."""
+def word_weight(corpus: Corpus, mode: str, scale: float = 1.0) -> float:
+    """tau, the exponent of every word likelihood: ``scale`` times the median
+    :func:`own_frame_share` of the documents, at most 1 (``"clip_overlap"``), or 1
+    (``"none"``)."""
     if mode == "none" or not corpus.documents:
         return 1.0
-    return float(np.median([own_frame_share(d) for d in corpus.documents]))
+    return min(1.0, scale * float(np.median([own_frame_share(d) for d in corpus.documents])))
 
 
 def temporal_weights(n_clips: np.ndarray, weight: float, mode: str,

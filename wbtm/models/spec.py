@@ -123,6 +123,9 @@ class TopicModelSpec:
         share of a clip's frames it does not share with the next; 1/20 for 20-frame clips at
         step 1), so that a frame counts once rather than once per clip that holds it;
         ``"none"``: tau = 1 (the paper).
+    word_temper_scale : float
+        ``word_temper="clip_overlap"``: tau is this many times step / clip length (at most 1);
+        1 counts every frame once.
     object_sharing : float
         lambda: phi12[k, p] ~ Dirichlet(beta12 + lambda m_p), m_p the object-word distribution
         of object-topic p pooled over action-topics (re-estimated each sweep, like Sigma), so an
@@ -172,6 +175,7 @@ class TopicModelSpec:
     switch_prior_b: float = 1.0
     z1_objects: str = "conditional"
     word_temper: str = "none"
+    word_temper_scale: float = 1.0
     object_sharing: float = 0.0
     object_chain: bool = False
     transitions: bool = False
@@ -299,6 +303,8 @@ def validate_spec(spec: TopicModelSpec) -> None:
                                           f"found {spec.z1_objects!r}")
     _check(spec.word_temper in WORD_TEMPERS, f"model.word_temper: expected one of "
                                              f"{WORD_TEMPERS}, found {spec.word_temper!r}")
+    _check(spec.word_temper_scale > 0, f"model.word_temper_scale: expected > 0, "
+                                        f"found {spec.word_temper_scale}")
     _check(spec.object_sharing >= 0, f"model.object_sharing: expected >= 0, "
                                      f"found {spec.object_sharing}")
     _check(not spec.transitions or spec.sticky_chain,

@@ -305,7 +305,8 @@ class TopicModel:
         tr = self.train_spec
         dev = self._device()
         hyper = self._hyper(corpus.n_human_words, corpus.n_object_words,
-                            word_weight(corpus, self.spec.word_temper))
+                            word_weight(corpus, self.spec.word_temper,
+                                        self.spec.word_temper_scale))
         batch = self._batch(corpus)
         K, P = hyper.n_action_topics, max(1, hyper.n_object_topics)
         gen = torch.Generator(device=dev).manual_seed(int(tr.seed))
