@@ -5,7 +5,10 @@ baseline's emission weight and sticky prior.
 For every configuration and seed it fits WBTM (or CaTM, or the HMM) on the training videos of
 each scene,
 infers them with the globals fixed and scores the training split under its own topic-to-class
-mapping: segments per video against the true count, Frame-Acc, Seg-Acc, Seg-AP. Nothing here
+mapping: segments per video against the true count, Frame-Acc, Seg-Acc, Seg-AP, the share of
+the videos' actions whose class owns a topic ("actions named"), and Frame-Acc and Seg-Acc with
+each video scored under the mapping fitted on the other half of the videos (even / odd), which
+does not reward more topics for fitting their own videos' labels. Nothing here
 looks at the test split, so its tables can choose defaults. Writes ``choose_sampler.json``
 and ``choose_sampler.md`` in ``--out`` (a row per configuration and scene, mean ± std over
 seeds), one line per run as it goes.
@@ -54,14 +57,19 @@ CONFIGS = {
     "all sharing=5 (c=1)": ("wbtm", False, {"object_sharing": 5.0, **_C1}),
     "all sharing=50 (c=1)": ("wbtm", False, {"object_sharing": 50.0, **_C1}),
     "all eps fixed 0.01": ("wbtm", False, {"sample_switch": False}),
+    "all eps fixed 0.05": ("wbtm", False, {"sample_switch": False, "switch_prob": 0.05}),
     "all K=12": ("wbtm", False, {"n_action_topics": 12}),
     "all transitions": ("wbtm", False, {"transitions": True}),
     "all K=15": ("wbtm", False, {"n_action_topics": 15}),
+    "all K=30": ("wbtm", False, {"n_action_topics": 30}),
+    "all K=40": ("wbtm", False, {"n_action_topics": 40}),
+    **{f"all temper x{m:g}": ("wbtm", False, {"word_temper_scale": m}) for m in (2.0, 4.0)},
     "catm paper": ("catm", True, {}),
     "catm all": ("catm", False, {}),
     "catm all (c=1)": ("catm", False, _C1),
     "catm all K=12": ("catm", False, {"n_action_topics": 12}),
     "catm all transitions": ("catm", False, {"transitions": True}),
+    **{f"catm all temper x{m:g}": ("catm", False, {"word_temper_scale": m}) for m in (2.0, 4.0)},
     "hmm": ("hmm", True, {}),
     **{f"hmm w={w}": ("hmm", False, {"emission_weight": w}) for w in (0.5, 0.2, 0.1, 0.05)},
     **{f"hmm w={w} sticky": ("hmm", False, {"emission_weight": w,
@@ -98,12 +106,28 @@ def score(docs, assignments, k: int) -> dict[str, float]:
     mapping = fit_mapping([z for z, _ in frames], [d.labels for d in docs], k)
     labels = [np.asarray(d.labels, np.int64) for d in docs]
     classes = [apply_mapping(z, mapping) for z, _ in frames]
+    # the mapping fitted on the other half of the videos (even / odd): more topics always fit
+    # their own videos' labels better, so the in-sample mapping favours larger K
+    half = np.arange(len(docs)) % 2
+    held = [None] * len(docs)
+    for h in (0, 1):
+        m = fit_mapping([z for (z, _), g in zip(frames, half, strict=True) if g != h],
+                        [d.labels for d, g in zip(docs, half, strict=True) if g != h], k)
+        for i in np.flatnonzero(half == h):
+            held[i] = apply_mapping(frames[i][0], m)
+    named = set(mapping.tolist())
+    occurring = [c for y in labels for c in np.unique(y) if c != 0]
     return {
         "segments": float(np.mean([run_count(a.action_topics) for a in assignments])),
         "true_segments": float(np.mean([run_count(d.labels, drop=0) for d in docs])),
         "frame_acc": frame_accuracy(labels, classes).mean,
         "seg_acc": segment_accuracy(labels, classes).mean,
         "seg_ap": segment_average_precision(labels, classes, [c for _, c in frames]).mean,
+        # the share of the videos' actions whose class owns a topic: the others can never be
+        # named, so they can never be found missing (forgotten-action detection)
+        "classes_named": float(np.mean([c in named for c in occurring])) if occurring else 0.0,
+        "frame_acc_held": frame_accuracy(labels, held).mean,
+        "seg_acc_held": segment_accuracy(labels, held).mean,
     }
 
 
@@ -164,14 +188,17 @@ def main() -> None:
                 rows.append(row)
                 print(json.dumps(row), flush=True)
                 (out / "choose_sampler.json").write_text(json.dumps(rows, indent=1))
-    lines = ["| scene | configuration | segments / video (true) | Frame-Acc | Seg-Acc | Seg-AP |",
-             "|---|---|---|---|---|---|"]
+    lines = ["| scene | configuration | segments / video (true) | Frame-Acc | Seg-Acc | Seg-AP | "
+             "actions named | Frame-Acc, Seg-Acc (held-out mapping) |",
+             "|---|---|---|---|---|---|---|---|"]
     for scene in scenes:
         for name in configs:
             r = [x for x in rows if x["scene"] == scene and x["config"] == name]
             lines.append(f"| {scene} | {name} | {_cell(r, 'segments', 1)} "
                          f"({r[0]['true_segments']:.1f}) | {_cell(r, 'frame_acc')} | "
-                         f"{_cell(r, 'seg_acc')} | {_cell(r, 'seg_ap')} |")
+                         f"{_cell(r, 'seg_acc')} | {_cell(r, 'seg_ap')} | "
+                         f"{_cell(r, 'classes_named')} | {_cell(r, 'frame_acc_held')}, "
+                         f"{_cell(r, 'seg_acc_held')} |")
     (out / "choose_sampler.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
 
