@@ -123,6 +123,25 @@ def test_pseudo_queries_cut_each_forgettable_topic_once():
         assert k not in set(q.labels.tolist()) and q.num_frames == 8
 
 
+def test_a_topic_left_out_of_the_bank_is_never_cut_nor_reminded():
+    """Topic 2 as a background topic (no action): without its segments in the bank, no pseudo
+    query cuts it, and a query missing it gets no reminder of it (4, the other missing
+    candidate, has segments in other*; with 2 skipped it is the only one left)."""
+    a = oracle(SPLIT)
+    s = learn_structure(SPLIT, a, 5)
+    bank = SegmentBank.from_corpus(Corpus(tuple(SPLIT), 1), a, skip_topics=(2,))
+    assert bank.candidates(2) == [] and len(bank.candidates(4)) == 2
+    assert len(bank.segments) == 5 * 3 - 3
+    queries = pseudo_queries(SPLIT, a, s, DetectSpec(), bank)
+    assert sorted((src, k) for _, src, k in queries) == [("other0", 4), ("other1", 4)]
+    query = doc("q", [1, 3])
+    det = Detector.from_training(Corpus(tuple(SPLIT), 1), a, DetectSpec(calibration_folds=0),
+                                 oracle, 5, background_topics=(2,))
+    assert det.bank.candidates(2) == []
+    found = det.detect(query, label_assignment(query, 5))
+    assert found.action_topic == 4 and found.top_topics == (4,)
+
+
 def test_pseudo_calibration_and_the_labelled_check():
     """Every pseudo query (2 or 4 cut) misses a topic its companions predict; the untouched
     videos miss 2 or 4 too (the other activity), so they score alike: presence 0.6 / 0.4 both.

@@ -17,7 +17,7 @@ Shapes: C clips, T frames, F frame-feature dims.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Collection, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -82,9 +82,11 @@ class SegmentBank:
         assignments: Sequence[Assignment],
         frame_rule: str = "centre",
         min_run_clips: int = 1,
+        skip_topics: Collection[int] = (),
     ) -> SegmentBank:
         """Segments of every training document under its assignment (matched by name), after
-        :func:`smooth_runs` with ``min_run_clips``."""
+        :func:`smooth_runs` with ``min_run_clips``, except those of ``skip_topics`` (topics that
+        are no action, such as class 0 of ground-truth segments: never a reminder)."""
         by_name = {a.name: smoothed(a, min_run_clips) for a in assignments}
         segs: list[BankSegment] = []
         features: dict[str, np.ndarray] = {}
@@ -104,6 +106,8 @@ class SegmentBank:
             boxes = None if doc.object_boxes is None else np.asarray(doc.object_boxes)
             ranges = _require_ranges(doc)
             for q in clip_segments(doc, a, frame_rule):
+                if q.action_topic in skip_topics:
+                    continue
                 obj = None
                 if a.object_topics is not None:
                     clips = np.arange(q.clip_start, q.clip_end)

@@ -287,9 +287,11 @@ def cut_run(document: Document, clip_start: int, clip_end: int,
 
 
 def pseudo_queries(documents: Sequence[Document], assignments: Sequence[Assignment],
-                   structure: Structure, spec: DetectSpec) -> list[tuple[Document, str, int]]:
+                   structure: Structure, spec: DetectSpec,
+                   bank: SegmentBank | None = None) -> list[tuple[Document, str, int]]:
     """(cut document, source video, cut topic) for every topic that forms one run of a training
-    video's smoothed topics and is present in ``spec.presence_range`` of the training videos;
+    video's smoothed topics and is present in ``spec.presence_range`` of the training videos
+    (and, with ``bank``, has segments in it: a topic left out of the bank is never a reminder);
     the cut document keeps its source's name (detections never retrieve from it)."""
     lo, hi = spec.presence_range
     out = []
@@ -304,6 +306,8 @@ def pseudo_queries(documents: Sequence[Document], assignments: Sequence[Assignme
         for k in np.unique(topics):
             where = np.flatnonzero(topics == k)
             if where.size != 1 or not lo <= structure.base_rate[k] <= hi:
+                continue
+            if bank is not None and not bank.candidates(int(k)):
                 continue
             i = int(where[0])
             out.append((cut_run(doc, int(starts[i]), int(ends[i]), spec.frame_rule), doc.name,
@@ -339,7 +343,7 @@ def pseudo_calibration(documents: Sequence[Document], assignments: Sequence[Assi
     if structure is None:
         raise ValueError("pseudo_calibration: the pseudo-forgotten queries need the training "
                          "videos' Structure (which topics a person can forget)")
-    queries = pseudo_queries(documents, assignments, structure, spec)
+    queries = pseudo_queries(documents, assignments, structure, spec, bank)
     cut_assign = list(infer([q for q, _, _ in queries])) if queries else []
     held_out = held_out_structures(documents, assignments, structure, spec.calibration_folds,
                                    spec.presence_l2)

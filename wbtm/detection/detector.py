@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 import warnings
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Collection, Sequence
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -63,17 +63,21 @@ class Detector:
                       n_object_topics: int = 0,
                       truth_of: Callable[[str], VideoTruth] | None = None,
                       mapping: np.ndarray | None = None,
-                      calibration: Calibration | None = None) -> Detector:
+                      calibration: Calibration | None = None,
+                      background_topics: Collection[int] = ()) -> Detector:
         """Bank, structure and calibration from the training corpus and its assignments.
 
         ``infer`` re-infers cut training videos (pseudo calibration); ``truth_of`` gives the
         labelled forgotten actions where the dataset has them (``calibration="labelled"``, and
-        the check of a pseudo one); ``calibration`` given: used as it is (a stored one).
+        the check of a pseudo one); ``calibration`` given: used as it is (a stored one);
+        ``background_topics``: topics that are no action (class 0 of ground-truth or supervised
+        segments), left out of the bank, so never reminded of nor cut for a pseudo query.
         """
         by_name = {a.name: a for a in assignments}
         docs = train.documents
         assigns = [by_name[d.name] for d in docs]
-        bank = SegmentBank.from_corpus(train, assigns, spec.frame_rule, spec.min_run_clips)
+        bank = SegmentBank.from_corpus(train, assigns, spec.frame_rule, spec.min_run_clips,
+                                       background_topics)
         structure = learn_structure(docs, assigns, n_topics, n_object_topics, spec.min_run_clips,
                                     spec.presence_l2)
         truth = truth_of or (lambda name: VideoTruth())

@@ -393,7 +393,8 @@ def evaluate_run(
     with_objects = scene.test.has_objects and all(a.object_topics is not None for a in test_a)
     if estimator is None:
         detector = Detector.from_training(scene.train, train_a, detect_spec, infer, k,
-                                          truth_of=scene.truth_of, mapping=mapping)
+                                          truth_of=scene.truth_of, mapping=mapping,
+                                          background_topics=(0,))
     else:
         detector = Detector.for_estimator(estimator, scene.train, detect_spec, train_a,
                                           scene.truth_of, mapping)
