@@ -69,7 +69,6 @@ CONFIGS = {
     "catm all (c=1)": ("catm", False, _C1),
     "catm all K=12": ("catm", False, {"n_action_topics": 12}),
     "catm all transitions": ("catm", False, {"transitions": True}),
-    **{f"catm all temper x{m:g}": ("catm", False, {"word_temper_scale": m}) for m in (2.0, 4.0)},
     "hmm": ("hmm", True, {}),
     **{f"hmm w={w}": ("hmm", False, {"emission_weight": w}) for w in (0.5, 0.2, 0.1, 0.05)},
     **{f"hmm w={w} sticky": ("hmm", False, {"emission_weight": w,
