@@ -15,6 +15,7 @@ seeds), one line per run as it goes.
 
     python scripts/choose_sampler.py DATASET --out runs/choose [--seeds 0,1,2]
         [--configs paper,chain,...] [--scenes office,kitchen] [--sweeps 200]
+        [--clip-length 10]
 
 DATASET is a dataset folder (``wbtm-simulate preset=bench out=DATASET``); features come from
 the cache (``--cache``, default ~/.cache/wbtm), extracted first when missing.
@@ -77,13 +78,14 @@ CONFIGS = {
 }
 
 
-def training_split(dataset, scene: str, cache: Path | None):
-    """The training split of a scene's corpus (features from ``cache``); also used by
-    word_bound.py and oracle_ranking.py."""
+def training_split(dataset, scene: str, cache: Path | None, clip_length: int = 0):
+    """The training split of a scene's corpus (features from ``cache``; ``clip_length`` 0: the
+    features' default); also used by word_bound.py and oracle_ranking.py."""
     from wbtm.features.pipeline import build_corpus
     from wbtm.features.spec import FeaturesSpec
 
-    corpus, _ = build_corpus(dataset, scene, FeaturesSpec(), cache_dir=cache, progress=False)
+    spec = FeaturesSpec(clip_length=clip_length) if clip_length else FeaturesSpec()
+    corpus, _ = build_corpus(dataset, scene, spec, cache_dir=cache, progress=False)
     names = set(corpus.meta.get("train", dataset.scenes[scene].train))
     return replace(corpus, documents=tuple(d for d in corpus.documents if d.name in names))
 
@@ -144,6 +146,8 @@ def main() -> None:
     ap.add_argument("--scenes", default="")
     ap.add_argument("--sweeps", type=int, default=200)
     ap.add_argument("--cache", default="")
+    ap.add_argument("--clip-length", type=int, default=0,
+                    help="frames per clip of the features (0: features.clip_length's default)")
     args = ap.parse_args()
 
     from wbtm.cli.features import cache_path
@@ -164,7 +168,7 @@ def main() -> None:
     cache = cache_path(args.cache)
     rows = []
     for scene in scenes:
-        train = training_split(dataset, scene, cache)
+        train = training_split(dataset, scene, cache, args.clip_length)
         for name in configs:
             method, paper, overrides = CONFIGS[name]
             for seed in map(int, args.seeds.split(",")):
