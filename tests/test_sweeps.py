@@ -18,6 +18,7 @@ import yaml
 from hydra import compose, initialize_config_module
 from hydra.core.global_hydra import GlobalHydra
 
+from tests.conftest import load_script
 from wbtm.eval.report import write_json
 from wbtm.eval.sweep import collect_sweep, merge_seeds, pool_mean_std, split_overrides
 
@@ -304,11 +305,7 @@ def test_merge_seeds_warns_on_a_repeated_seed():
 
 
 def test_collect_sweep_script(tmp_path, capsys):
-    sys.path.insert(0, str(ROOT / "scripts"))
-    try:
-        import collect_sweep as script
-    finally:
-        sys.path.remove(str(ROOT / "scripts"))
+    script = load_script("collect_sweep")
     assert script.main([str(tmp_path / "missing")]) == 2
     assert "no such sweep folder" in capsys.readouterr().err
     (tmp_path / "empty").mkdir()

@@ -29,7 +29,7 @@ switch_prior_a: 1.0                 # Beta prior of eps
 switch_prior_b: 1.0
 z1_objects: marginal                # z1 updated with z2 summed out (conditional: the paper)
 word_temper: clip_overlap           # word likelihoods ^ (step / clip length) (none: the paper)
-word_temper_scale: 1.0                # tau = scale x step / clip length (at most 1)
+word_temper_scale: 1.0              # tau = scale x step / clip length (at most 1)
 object_sharing: 20.0                # phi12[k, p] shrunk toward object-topic p's pooled words
 object_chain: false                 # no object side in CaTM (kept to mirror the schema)
 transitions: false                  # learned topic transitions in the chain (docs/design.md)

@@ -28,7 +28,7 @@ switch_prior_a: 1.0
 switch_prior_b: 1.0
 z1_objects: conditional
 word_temper: none
-word_temper_scale: 1.0                # tau = scale x step / clip length (at most 1)
+word_temper_scale: 1.0              # tau = scale x step / clip length (at most 1)
 object_sharing: 0.0
 object_chain: false
 transitions: false

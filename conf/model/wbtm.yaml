@@ -29,7 +29,7 @@ switch_prior_a: 1.0                 # Beta prior of eps
 switch_prior_b: 1.0
 z1_objects: conditional             # z1 updated given z2 (marginal: z2 summed out, no object chain)
 word_temper: clip_overlap           # word likelihoods ^ (step / clip length) (none: the paper)
-word_temper_scale: 1.0                # tau = scale x step / clip length (at most 1)
+word_temper_scale: 1.0              # tau = scale x step / clip length (at most 1)
 object_sharing: 20.0                # phi12[k, p] shrunk toward object-topic p's pooled words
 object_chain: true                  # a sticky object-topic chain too (needs z1_objects: conditional)
 transitions: false                  # learned topic transitions in the chain (docs/design.md)

@@ -1,23 +1,16 @@
 """scripts/choose_sampler.py's score: the held-out mapping and "actions named", hand-worked."""
 
-import importlib.util
-from pathlib import Path
-
 import numpy as np
 import pytest
 
+from tests.conftest import load_script
 from wbtm.features.corpus import Document
 from wbtm.models.base import Assignment
-
-_SCRIPT = Path(__file__).resolve().parents[2] / "scripts" / "choose_sampler.py"
 
 
 @pytest.fixture(scope="module")
 def score():
-    spec = importlib.util.spec_from_file_location("choose_sampler", _SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module.score
+    return load_script("choose_sampler").score
 
 
 def _doc(name, classes, topics):

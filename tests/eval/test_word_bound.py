@@ -1,22 +1,15 @@
 """scripts/word_bound.py: the supervised bounds on hand-built labelled documents."""
 
-import importlib.util
-from pathlib import Path
-
 import numpy as np
 import pytest
 
+from tests.conftest import load_script
 from wbtm.features.corpus import MISSING_WORD, Document
-
-_SCRIPT = Path(__file__).resolve().parents[2] / "scripts" / "word_bound.py"
 
 
 @pytest.fixture(scope="module")
 def bounds():
-    spec = importlib.util.spec_from_file_location("word_bound", _SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module.bounds
+    return load_script("word_bound").bounds
 
 
 def _doc(name, classes, human, objects=None, frames_per_clip=20):
