@@ -17,7 +17,8 @@ from wbtm import HMM, TopicModel, TrainSpec, corpus_from_words
 from wbtm.features.corpus import MISSING_WORD
 
 ROOT = Path(__file__).resolve().parents[1]
-QUICK = TrainSpec(n_sweeps=8, burn_in=4, init_lda_sweeps=2, infer_sweeps=6, infer_burn_in=2)
+QUICK = TrainSpec(n_sweeps=8, burn_in=4, init_lda_sweeps=2, infer_sweeps=6, infer_burn_in=2,
+                  n_chains=1)
 
 
 def test_import_wbtm_loads_no_heavy_module():

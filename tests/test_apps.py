@@ -123,6 +123,7 @@ def test_unknown_scene_is_one_line_naming_the_key(tmp_path):
 
 @pytest.mark.parametrize("args, key", [
     (["train.n_sweeps=0"], "train.n_sweeps: expected >= 1"),
+    (["train.n_chains=0"], "train.n_chains: expected >= 1"),
     (["model.n_action_topics=1"], "model.n_action_topics: expected >= 2"),
     (["model=hmm", "model.n_iter=-1"], "model.n_iter: expected >= 0"),
 ])
@@ -175,7 +176,7 @@ def test_training_checkpoint_given_to_watch_says_pass_model_pt(bundle, tmp_path)
 
     rng = np.random.default_rng(0)
     corpus = corpus_from_words([rng.integers(0, 6, 30) for _ in range(3)])
-    TopicModel.catm(TrainSpec(n_sweeps=4, burn_in=2, checkpoint_every=2),
+    TopicModel.catm(TrainSpec(n_sweeps=4, burn_in=2, checkpoint_every=2, n_chains=1),
                     n_action_topics=3).fit(corpus, checkpoint_dir=tmp_path / "checkpoints")
     last = tmp_path / "checkpoints" / "last.pt"
     line = _one_line_error(_watch(bundle, tmp_path / "run", checkpoint=last), "watch")

@@ -6,5 +6,6 @@ checkpoint_every: 5
 infer_sweeps: 10
 infer_burn_in: 5
 seed: 0
+n_chains: 1
 device: cpu
 log_every: 5

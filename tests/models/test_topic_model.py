@@ -17,12 +17,12 @@ from wbtm.models.base import Estimator
 from wbtm.models.checkpoint import CheckpointError
 from wbtm.models.generate import matched_accuracy, sample_corpus
 from wbtm.models.monitor import TrainingMonitor
-from wbtm.models.spec import TopicModelSpec, TrainSpec, preset
+from wbtm.models.spec import TopicModelSpec, TrainSpec, chain_seed, preset
 from wbtm.models.topic_model import TopicModel
 
 CONF = Path(__file__).resolve().parents[2] / "conf"
 QUICK = TrainSpec(n_sweeps=8, burn_in=4, init_lda_sweeps=2, checkpoint_every=3,
-                  infer_sweeps=6, infer_burn_in=2, seed=3)
+                  infer_sweeps=6, infer_burn_in=2, seed=3, n_chains=1)
 
 
 def small(name="wbtm", **kw):
@@ -121,6 +121,39 @@ def test_resume_after_interruption_is_identical(tmp_path):
     assert _state_equal(full, again)
 
 
+def test_several_chains_keep_the_one_with_the_highest_joint_loglik(tmp_path):
+    """n_chains = 3 is the three one-chain fits seeded chain_seed(seed, c), of which the model
+    keeps the one whose mean post-burn-in loglik/joint is highest; the choice survives save /
+    load, the chains checkpoint apart and a finished run resumes to the same model."""
+    spec, corpus, _ = small()
+    seeds = [chain_seed(QUICK.seed, c) for c in range(3)]
+    assert seeds[0] == QUICK.seed and len(set(seeds)) == 3
+    assert chain_seed(QUICK.seed + 1, 1) not in seeds  # not seed + chain
+    singles = [TopicModel(spec, replace(QUICK, seed=s)).fit(corpus) for s in seeds]
+    means = [float(np.mean([r["loglik/joint"] for r in m.history_[QUICK.burn_in:]]))
+             for m in singles]
+    assert len(set(means)) == 3
+    mon = TrainingMonitor(tmp_path / "tb", progress=False)
+    three = TopicModel(spec, replace(QUICK, n_chains=3)).fit(
+        corpus, monitor=mon, checkpoint_dir=tmp_path / "ckpt")
+    mon.close()
+    best = int(np.argmax(means))
+    assert three.chain_ == best and three.chain_loglik_ == pytest.approx(means, rel=1e-12)
+    assert _state_equal(three, singles[best])
+    assert three.train_spec.n_chains == 3 and three.train_spec.seed == QUICK.seed
+    assert sorted(p.parent.name for p in (tmp_path / "ckpt").rglob("last.pt")) == [
+        "chain0", "chain1", "chain2"]
+    assert {p.name for p in (tmp_path / "tb").iterdir() if p.is_dir()} >= {"chain0", "chain2"}
+    again = TopicModel(spec, replace(QUICK, n_chains=3)).fit(
+        corpus, checkpoint_dir=tmp_path / "ckpt")
+    assert _state_equal(three, again) and again.chain_ == best
+    loaded = TopicModel.load(three.save(tmp_path / "model.pt"))
+    assert (loaded.chain_, loaded.chain_loglik_) == (best, three.chain_loglik_)
+    assert f"kept chain {best} of 3" in loaded.summary()
+    one = TopicModel(spec, QUICK).fit(corpus)
+    assert one.chain_ == 0 and one.chain_loglik_ == pytest.approx(means[:1], rel=1e-12)
+
+
 @pytest.mark.parametrize("change", ["spec", "seed", "corpus"])
 def test_incompatible_checkpoint_is_refused(tmp_path, change):
     spec, corpus, _ = small()
@@ -216,6 +249,8 @@ def test_validation_messages():
         TopicModel(replace(spec, n_action_topics=1), QUICK).fit(corpus)
     with pytest.raises(ValueError, match="word_temper_scale: expected > 0, found 0"):
         TopicModel(replace(spec, word_temper_scale=0.0), QUICK).fit(corpus)
+    with pytest.raises(ValueError, match="train.n_chains: expected >= 1, found 0"):
+        TopicModel(spec, replace(QUICK, n_chains=0)).fit(corpus)
     nob = Corpus(tuple(replace(d, object_words=None) for d in corpus.documents),
                  corpus.n_human_words, 0)
     with pytest.raises(ValueError, match="use_objects"):
@@ -343,7 +378,7 @@ def test_planted_recovery_wbtm_beats_lda():
     bench preset's training split prefers; docs/design.md, *Temporal weight*)."""
     spec = preset("wbtm", n_action_topics=4, n_object_topics=3, temporal_weight=1.0)
     train = TrainSpec(n_sweeps=60, burn_in=30, init_lda_sweeps=3, infer_sweeps=20,
-                      infer_burn_in=10, seed=0)
+                      infer_burn_in=10, seed=0, n_chains=1)
     acc = {"wbtm": [], "lda": []}
     for seed in (0, 1, 2):
         corpus, truth = sample_corpus(spec, n_docs=40, n_clips=60, seed=seed,
@@ -367,7 +402,7 @@ def test_planted_recovery_wbtm_best_at_k6():
     is small at this K (300 sweeps: WBTM 0.66)."""
     spec = preset("wbtm", n_action_topics=6, n_object_topics=4, temporal_weight=1.0)
     train = TrainSpec(n_sweeps=100, burn_in=50, init_lda_sweeps=3, infer_sweeps=20,
-                      infer_burn_in=10, seed=0)
+                      infer_burn_in=10, seed=0, n_chains=1)
     acc = {"lda": [], "catm": [], "wbtm": []}
     for seed in (0, 1, 2):
         corpus, truth = sample_corpus(spec, n_docs=60, n_clips=80, seed=seed,

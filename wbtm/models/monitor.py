@@ -30,12 +30,19 @@ class TrainingMonitor:
         self._writer = None
         self._bar = None
 
-    def _ensure(self) -> None:
+    def child(self, name: str, start: int = 0) -> TrainingMonitor:
+        """A monitor of one part of the run (a chain): TensorBoard under ``log_dir/name``, its
+        own bar; the caller closes it."""
+        return TrainingMonitor(None if self.log_dir is None else self.log_dir / name,
+                               total=self.total, desc=f"{self.desc} {name}",
+                               progress=self.progress, start=start)
+
+    def _ensure(self, bar: bool = True) -> None:
         if self.log_dir is not None and self._writer is None:
             from torch.utils.tensorboard import SummaryWriter
 
             self._writer = SummaryWriter(log_dir=str(self.log_dir))
-        if self.progress and self._bar is None:
+        if bar and self.progress and self._bar is None:
             from tqdm.auto import tqdm
 
             self._bar = tqdm(total=self.total, initial=self.start, desc=self.desc,
@@ -56,7 +63,7 @@ class TrainingMonitor:
 
     def image(self, tag: str, array: np.ndarray, step: int) -> None:
         """Log a (H, W) array as a heat-map image, scaled to [0, 1] by its own range."""
-        self._ensure()
+        self._ensure(bar=False)
         if self._writer is None:
             return
         a = np.asarray(array, dtype=np.float64)
@@ -65,13 +72,13 @@ class TrainingMonitor:
         self._writer.add_image(tag, np.nan_to_num(a)[None], step, dataformats="CHW")
 
     def text(self, tag: str, text: str, step: int) -> None:
-        self._ensure()
+        self._ensure(bar=False)
         if self._writer is not None:
             self._writer.add_text(tag, text, step)
 
     def hparams(self, hparams: dict[str, Any], metrics: dict[str, float]) -> None:
         """Log the run's hyperparameters with its final scores (TensorBoard's HPARAMS tab)."""
-        self._ensure()
+        self._ensure(bar=False)
         if self._writer is not None:
             clean = {k: (v if isinstance(v, (int, float, str, bool)) else str(v))
                      for k, v in hparams.items()}

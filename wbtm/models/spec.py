@@ -10,8 +10,10 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass, replace
 
+import numpy as np
+
 __all__ = ["TopicModelSpec", "TrainSpec", "preset", "validate_spec", "validate_train_spec",
-           "MODEL_NAMES"]
+           "chain_seed", "MODEL_NAMES"]
 
 MODEL_NAMES = ("wbtm", "catm", "lda")
 TEMPORAL_WEIGHT_MODES = ("clip_overlap", "inverse_other_clips", "constant")
@@ -205,6 +207,11 @@ class TrainSpec:
         discarded before averaging marginals.
     seed : int
         Seed of the ``torch.Generator``; the same seed, config and device give the same result.
+    n_chains : int
+        Independent chains ``fit`` runs (the first from ``seed``, the others from seeds derived
+        from it, :func:`chain_seed`); the fitted model is the chain with the highest mean joint
+        log-likelihood over its post-burn-in sweeps (docs/design.md, *Several chains*). 1: one
+        chain, as the paper. The topic models only: the HMM's EM runs once.
     device : str
         ``"cpu"`` or ``"cuda"`` (or ``"cuda:N"``).
     log_every : int
@@ -218,6 +225,7 @@ class TrainSpec:
     infer_sweeps: int = 60
     infer_burn_in: int = 20
     seed: int = 0
+    n_chains: int = 4
     device: str = "cpu"
     log_every: int = 10
 
@@ -326,3 +334,13 @@ def validate_train_spec(train: TrainSpec) -> None:
            f"train.infer_sweeps / infer_burn_in: expected infer_sweeps >= 1 and 0 <= "
            f"infer_burn_in < infer_sweeps, found {train.infer_sweeps} / {train.infer_burn_in}")
     _check(train.log_every >= 1, f"train.log_every: expected >= 1, found {train.log_every}")
+    _check(train.n_chains >= 1, f"train.n_chains: expected >= 1, found {train.n_chains}")
+
+
+def chain_seed(seed: int, chain: int) -> int:
+    """The seed of chain ``chain`` of a fit seeded ``seed``: ``seed`` itself for chain 0 (one
+    chain is the run it always was), else a seed derived from both (distinct across the chains
+    of neighbouring seeds, unlike ``seed + chain``)."""
+    if chain == 0:
+        return int(seed)
+    return int(np.random.SeedSequence([int(seed), int(chain)]).generate_state(1)[0])

@@ -34,7 +34,7 @@ from __future__ import annotations
 import hashlib
 import math
 import warnings
-from dataclasses import fields
+from dataclasses import fields, replace
 from pathlib import Path
 
 import numpy as np
@@ -54,7 +54,14 @@ from wbtm.models.checkpoint import (
 )
 from wbtm.models.monitor import TrainingMonitor
 from wbtm.models.params import make_batch, own_frame_share, temporal_weights, word_weight
-from wbtm.models.spec import TopicModelSpec, TrainSpec, preset, validate_spec, validate_train_spec
+from wbtm.models.spec import (
+    TopicModelSpec,
+    TrainSpec,
+    chain_seed,
+    preset,
+    validate_spec,
+    validate_train_spec,
+)
 
 __all__ = ["TopicModel", "MODEL_KIND", "TRAIN_KIND"]
 
@@ -158,6 +165,9 @@ class TopicModel:
     sweeps_done_ : int
     history_ : list of dict (one row per sweep)
     assignments_ : list of Assignment of the training corpus (last sweep's topics)
+    chain_loglik_ : list of float, chain_ : int
+        Each chain's mean post-burn-in ``loglik/joint`` and the chain kept (``train.n_chains``);
+        the attributes above are the kept chain's.
     """
 
     def __init__(self, spec: TopicModelSpec | None = None,
@@ -293,15 +303,59 @@ class TopicModel:
             progress bar.
         checkpoint_dir : path, optional
             ``last.pt`` there is written atomically every ``checkpoint_every`` sweeps and at the
-            end.
+            end (with ``train.n_chains`` > 1, one per chain in ``chain<c>/``).
         resume : bool
             Continue from ``checkpoint_dir/last.pt`` when it exists (same spec, seed, burn-in,
             device and corpus, else :class:`CheckpointError`); the result is identical to an
             uninterrupted run.
+
+        With ``train.n_chains`` > 1 the chains run one after another (chain c from
+        :func:`~wbtm.models.spec.chain_seed`, TensorBoard scalars under ``chain<c>/`` of the
+        monitor's directory) and the model keeps the one with the highest mean
+        ``loglik/joint`` over its post-burn-in sweeps; ``chain_loglik_`` holds every chain's,
+        ``chain_`` the one kept.
         """
         validate_spec(self.spec)
         validate_train_spec(self.train_spec)
         _validate_corpus(corpus, self.spec.use_objects)
+        tr = self.train_spec
+        if tr.n_chains == 1:
+            self._fit_chain(corpus, monitor, checkpoint_dir, resume)
+            self.chain_loglik_, self.chain_ = [self._chain_score()], 0
+            return self
+        fitted = []
+        for c in range(tr.n_chains):
+            chain = TopicModel(self.spec, replace(tr, seed=chain_seed(tr.seed, c), n_chains=1))
+            sub = None if checkpoint_dir is None else Path(checkpoint_dir) / f"chain{c}"
+            child = None if monitor is None else monitor.child(
+                f"chain{c}", start=self.resume_step(sub) if resume else 0)
+            try:
+                chain._fit_chain(corpus, child, sub, resume)
+            finally:
+                if child is not None:
+                    child.close()
+            fitted.append(chain)
+        scores = [m._chain_score() for m in fitted]
+        best = int(np.argmax(scores))
+        for name, value in vars(fitted[best]).items():
+            if name.endswith("_"):
+                setattr(self, name, value)
+        self.chain_loglik_, self.chain_ = scores, best
+        if monitor is not None:
+            monitor.text("chains", "  \n".join(
+                f"chain {c} (seed {chain_seed(tr.seed, c)}): mean loglik/joint {v:.6g}"
+                + (" (kept)" if c == best else "") for c, v in enumerate(scores)), tr.n_sweeps)
+        return self
+
+    def _chain_score(self) -> float:
+        """What chains are chosen by: the mean ``loglik/joint`` of the post-burn-in sweeps."""
+        vals = [r["loglik/joint"] for r in self.history_[self.train_spec.burn_in:]
+                if "loglik/joint" in r]
+        return float(np.mean(vals)) if vals else -math.inf
+
+    def _fit_chain(self, corpus: Corpus, monitor: TrainingMonitor | None,
+                   checkpoint_dir: str | Path | None, resume: bool) -> None:
+        """One chain of :meth:`fit` (seeded ``train.seed``; inputs validated)."""
         tr = self.train_spec
         dev = self._device()
         hyper = self._hyper(corpus.n_human_words, corpus.n_object_words,
@@ -388,7 +442,6 @@ class TopicModel:
                             {k.replace("/", "_"): v for k, v in final.items()})
         if own_monitor:
             monitor.close()
-        return self
 
     def _sweep_scalars(self, hyper: Hyper, state: SamplerState, batch: Batch,
                        info: gibbs.SweepInfo) -> dict[str, float]:
@@ -651,7 +704,8 @@ class TopicModel:
                 "n_object_words": self.n_object_words_, "sweeps_done": self.sweeps_done_,
                 "word_weight": self.word_weight_, "switch_prob": self.switch_prob_,
                 "object_switch_prob": self.object_switch_prob_,
-                "transition_weight": self.trans_weight_, "history": self.history_}
+                "transition_weight": self.trans_weight_, "history": self.history_,
+                "chain_loglik": self.chain_loglik_, "chain": self.chain_}
         return save_checkpoint(path, tensors, meta)
 
     @classmethod
@@ -694,6 +748,8 @@ class TopicModel:
         sp2 = meta.get("object_switch_prob")
         model.object_switch_prob_ = None if sp2 is None else float(sp2)
         model.history_ = list(meta.get("history", []))
+        model.chain_loglik_ = [float(v) for v in meta.get("chain_loglik", [])]
+        model.chain_ = int(meta.get("chain", 0))
         return model
 
     # ------------------------------------------------------------------ reports
@@ -725,6 +781,10 @@ class TopicModel:
         if hasattr(self, "log_phi1_"):
             lines.append(f"fitted: {self.sweeps_done_} sweeps, Nw={self.n_human_words_}, "
                          f"No={self.n_object_words_}")
+            if len(self.chain_loglik_) > 1:
+                lines.append(f"kept chain {self.chain_} of {len(self.chain_loglik_)} (mean "
+                             "post-burn-in loglik/joint " + ", ".join(
+                                 f"{v:.6g}" for v in self.chain_loglik_) + ")")
             if self.history_:
                 last = self.history_[-1]
                 lines.append("last sweep: " + ", ".join(
