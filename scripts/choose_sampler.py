@@ -8,14 +8,16 @@ infers them with the globals fixed and scores the training split under its own t
 mapping: segments per video against the true count, Frame-Acc, Seg-Acc, Seg-AP, the share of
 the videos' actions whose class owns a topic ("actions named"), and Frame-Acc and Seg-Acc with
 each video scored under the mapping fitted on the other half of the videos (even / odd), which
-does not reward more topics for fitting their own videos' labels. Nothing here
+does not reward more topics for fitting their own videos' labels; every row also
+holds its mean post-burn-in joint log-likelihood (``loglik_joint``, what ``train.n_chains``
+chooses chains by; the HMM's, its last EM log-likelihood). Nothing here
 looks at the test split, so its tables can choose defaults. Writes ``choose_sampler.json``
 and ``choose_sampler.md`` in ``--out`` (a row per configuration and scene, mean ± std over
 seeds), one line per run as it goes.
 
     python scripts/choose_sampler.py DATASET --out runs/choose [--seeds 0,1,2]
         [--configs paper,chain,...] [--scenes office,kitchen] [--sweeps 200]
-        [--clip-length 10]
+        [--clip-length 10] [--chains 1]
 
 DATASET is a dataset folder (``wbtm-simulate preset=bench out=DATASET``); features come from
 the cache (``--cache``, default ~/.cache/wbtm), extracted first when missing.
@@ -146,6 +148,9 @@ def main() -> None:
     ap.add_argument("--scenes", default="")
     ap.add_argument("--sweeps", type=int, default=200)
     ap.add_argument("--cache", default="")
+    ap.add_argument("--chains", type=int, default=1,
+                    help="chains per fit (train.n_chains; 1: one chain a seed, as the "
+                         "configurations were compared)")
     ap.add_argument("--clip-length", type=int, default=0,
                     help="frames per clip of the features (0: features.clip_length's default)")
     args = ap.parse_args()
@@ -178,7 +183,8 @@ def main() -> None:
                     spec = preset(method, paper=paper, **overrides)
                     corpus = train if spec.use_objects else replace(train, n_object_words=0)
                     model = TopicModel(spec, TrainSpec(n_sweeps=args.sweeps,
-                                                       burn_in=args.sweeps // 2, seed=seed))
+                                                       burn_in=args.sweeps // 2, seed=seed,
+                                                       n_chains=args.chains))
                 t0 = time.perf_counter()
                 model.fit(corpus)
                 fit_s = time.perf_counter() - t0
@@ -187,6 +193,8 @@ def main() -> None:
                        "chain_accept": (model.history_[-1].get("chain/accept")
                                         if method != "hmm" else None),
                        "transition_weight": getattr(model, "trans_weight_", None),
+                       "loglik_joint": (model.history_[-1]["loglik/joint"] if method == "hmm"
+                                        else model.chain_loglik_[model.chain_]),
                        **score(corpus.documents, model.infer(corpus), model.n_action_topics)}
                 rows.append(row)
                 print(json.dumps(row), flush=True)
