@@ -114,9 +114,10 @@ def _fingerprint(corpus: Corpus) -> dict:
 
 
 def _post_burn_in_mean(history: list[dict], burn_in: int, key: str,
-                       last: torch.Tensor | None) -> float | None:
-    """A chain's switch probability for inference: its mean over the post-burn-in sweeps (the
-    last value when none was logged; None without that chain)."""
+                       last: torch.Tensor | float | None) -> float | None:
+    """The mean of ``key`` over the post-burn-in sweeps (a chain's switch probability for
+    inference, the joint log-likelihood chains are chosen by); ``last`` when none was logged,
+    None when ``last`` is None (that chain does not exist)."""
     if last is None:
         return None
     vals = [r[key] for r in history[burn_in:] if key in r]
@@ -323,7 +324,7 @@ class TopicModel:
             self._fit_chain(corpus, monitor, checkpoint_dir, resume)
             self.chain_loglik_, self.chain_ = [self._chain_score()], 0
             return self
-        fitted = []
+        scores, best, kept = [], 0, None
         for c in range(tr.n_chains):
             chain = TopicModel(self.spec, replace(tr, seed=chain_seed(tr.seed, c), n_chains=1))
             sub = None if checkpoint_dir is None else Path(checkpoint_dir) / f"chain{c}"
@@ -334,10 +335,10 @@ class TopicModel:
             finally:
                 if child is not None:
                     child.close()
-            fitted.append(chain)
-        scores = [m._chain_score() for m in fitted]
-        best = int(np.argmax(scores))
-        for name, value in vars(fitted[best]).items():
+            scores.append(chain._chain_score())
+            if kept is None or scores[-1] > scores[best]:
+                best, kept = c, chain  # only the best chain so far is held
+        for name, value in vars(kept).items():
             if name.endswith("_"):
                 setattr(self, name, value)
         self.chain_loglik_, self.chain_ = scores, best
@@ -349,9 +350,8 @@ class TopicModel:
 
     def _chain_score(self) -> float:
         """What chains are chosen by: the mean ``loglik/joint`` of the post-burn-in sweeps."""
-        vals = [r["loglik/joint"] for r in self.history_[self.train_spec.burn_in:]
-                if "loglik/joint" in r]
-        return float(np.mean(vals)) if vals else -math.inf
+        return _post_burn_in_mean(self.history_, self.train_spec.burn_in, "loglik/joint",
+                                  -math.inf)
 
     def _fit_chain(self, corpus: Corpus, monitor: TrainingMonitor | None,
                    checkpoint_dir: str | Path | None, resume: bool) -> None:
