@@ -4,7 +4,13 @@ position-only control."""
 import numpy as np
 import pytest
 
-from wbtm.eval.attribution import auc, position_control, position_prior, stage_shares
+from wbtm.eval.attribution import (
+    auc,
+    position_control,
+    position_labels,
+    position_prior,
+    stage_shares,
+)
 
 
 def rec(truth, **kw):
@@ -50,3 +56,14 @@ def test_position_control_names_the_absent_class_seen_at_the_gap():
     # nothing absent or no point: None
     assert position_control(np.repeat([1, 2, 3], 5), prior) is None
     assert position_control(np.ones(8, np.int64), prior) is None
+
+
+def test_position_labels_take_the_commonest_class_at_each_relative_time():
+    prior = np.array([[0, 2 / 3, 0, 1 / 3], [0, 0, 2 / 3, 1 / 3], [0.5, 0.5, 0, 0]])
+    # 6 frames, 3 bins: frame centres at 1/12, 3/12, ... -> bins 0 0 1 1 2 2; a tie (bin 2)
+    # goes to the lowest class
+    z, conf = position_labels(6, prior)
+    np.testing.assert_array_equal(z, [1, 1, 2, 2, 0, 0])
+    np.testing.assert_allclose(conf, [2 / 3, 2 / 3, 2 / 3, 2 / 3, 0.5, 0.5])
+    # 4 frames: centres at 1/8, 3/8, 5/8, 7/8 -> bins 0 1 1 2
+    np.testing.assert_array_equal(position_labels(4, prior)[0], [1, 2, 2, 0])

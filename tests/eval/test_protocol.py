@@ -15,6 +15,8 @@ import pytest
 from wbtm.detection.calibration import VideoTruth
 from wbtm.detection.locate import LocateSpec
 from wbtm.detection.spec import DetectSpec
+from wbtm.eval.attribution import position_labels, position_prior
+from wbtm.eval.metrics import frame_accuracy
 from wbtm.eval.protocol import SceneData, evaluate_run, run_protocol
 from wbtm.eval.report import aggregate
 from wbtm.eval.spec import EvalSpec
@@ -377,6 +379,19 @@ def test_run_protocol_writes_the_attribution_beside_its_controls(tmp_path):
     assert att["none"]["fa_acc"] == pytest.approx(1 / 3) and att["none"]["recall"] == 0.0
     assert att["position"]["recall"] == 1.0 and att["position"]["full_no_claim"] == 1.0
     assert '| always "none" |  |  |  | 33.3 |  |' in (tmp_path / "table.md").read_text()
+    # the position prior's frame labels, scored on the test videos: the training videos make
+    # it the full video's labels (class 1, 2, 3 by thirds) up to its 20 bins (one frame of 30)
+    scene = make_scene()
+    prior = position_prior([d.labels for d in scene.train.documents], 4)
+    labels = [np.asarray(d.labels, np.int64) for d in scene.test.documents]
+    z = [position_labels(y.size, prior)[0] for y in labels]
+    assert (z[0] != labels[0]).sum() == 1
+    assert att["position"]["frame_acc"] == pytest.approx(frame_accuracy(labels, z).mean)
+    assert 0 < att["position"]["frame_acc"] < 1
+    row = [x for x in (tmp_path / "table.md").read_text().splitlines() if "position only" in x]
+    assert row == [f"| position only (no model) | {100 * att['position']['seg_acc']:.1f} | "
+                   f"{100 * att['position']['seg_ap']:.1f} | "
+                   f"{100 * att['position']['frame_acc']:.1f} | 100.0 |  |"]
     table = (tmp_path / "attribution.md").read_text()
     assert "| ranked_first | 100.0 | - | 100.0 |" in table
     assert "| class_has_topic | 100.0 | - | - |" in table

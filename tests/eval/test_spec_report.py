@@ -120,6 +120,12 @@ def test_markdown_table():
     assert "### lab (%, mean ± std over 1 seeds)" in text  # no paper figures for this scene
     assert "| WBTM | 50.0 | 50.0 |" in text
     assert PAPER_TABLE_I["kitchen"]["catm"]["fo_acc"] is None
+    with_controls = markdown_table(RESULTS, none={"office": 0.25}, position={
+        "office": {"seg_acc": 0.1, "seg_ap": 0.02, "frame_acc": 0.275, "fa_acc": 0.15,
+                   "recall": 0.2}})
+    assert ("| position only (no model) | 10.0 | 2.0 | 27.5 | 15.0 |  |\n"
+            '| always "none" |  |  |  | 25.0 |  |') in with_controls
+    assert with_controls.count("position only") == 1  # no control given for "lab"
     assert PAPER_TABLE_I["kitchen"]["hmm"]["seg_acc"] == pytest.approx(0.172)
 
 

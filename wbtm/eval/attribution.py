@@ -23,7 +23,10 @@ from full queries (a query without a candidate scores lowest; ties count half).
 
 Controls computed in the same run: ``none`` (always claim nothing) and ``position`` (no model:
 on the query's ground-truth segments, claim the class absent from the query that training
-videos show most often at the relative time of one of its segmentation points).
+videos show most often at the relative time of one of its segmentation points). The position
+prior also labels every frame with the class most often seen at its relative time
+(:func:`position_labels`): the segmentation a model must beat to have learned more than where
+in a video each action tends to happen.
 
 Pure functions of records and arrays; the caller writes the files.
 """
@@ -36,7 +39,7 @@ from typing import Any
 import numpy as np
 
 __all__ = ["STAGES", "stage_shares", "auc", "position_prior", "position_control",
-           "attribution_table"]
+           "position_labels", "attribution_table"]
 
 STAGES = ("class_has_topic", "topic_missing", "ranked_first", "ranked_top3", "retrieved_right",
           "recall", "object_found", "full_no_claim", "fa_acc", "auc")
@@ -91,6 +94,12 @@ def stage_shares(records: Sequence[dict[str, Any]]) -> dict[str, float | None]:
     }
 
 
+def _bins(num_frames: int, n_bins: int) -> np.ndarray:
+    """(T,) the bin of normalised time of each frame's centre."""
+    return np.minimum((np.arange(num_frames) + 0.5) / num_frames * n_bins,
+                      n_bins - 1).astype(int)
+
+
 def position_prior(label_seqs: Sequence[np.ndarray], n_classes: int, n_bins: int = 20
                    ) -> np.ndarray:
     """(n_bins, n_classes): share of training frames of each class per bin of normalised time
@@ -100,9 +109,16 @@ def position_prior(label_seqs: Sequence[np.ndarray], n_classes: int, n_bins: int
         y = np.asarray(y, dtype=np.int64)
         if y.size == 0:
             continue
-        b = np.minimum((np.arange(y.size) + 0.5) / y.size * n_bins, n_bins - 1).astype(int)
-        np.add.at(counts, (b, y), 1.0)
+        np.add.at(counts, (_bins(y.size, n_bins), y), 1.0)
     return counts / np.maximum(counts.sum(1, keepdims=True), 1.0)
+
+
+def position_labels(num_frames: int, prior: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The position prior's segmentation of a video of ``num_frames`` frames: (T,) int64 the
+    class with the largest share at each frame's relative time (the lowest class on a tie), and
+    (T,) float64 that share as the frame's confidence."""
+    p = prior[_bins(num_frames, prior.shape[0])]
+    return p.argmax(1).astype(np.int64), p.max(1)
 
 
 def position_control(labels: np.ndarray, prior: np.ndarray) -> int | None:

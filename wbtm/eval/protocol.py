@@ -87,6 +87,7 @@ from wbtm.detection.spec import DetectSpec
 from wbtm.eval.attribution import (
     attribution_table,
     position_control,
+    position_labels,
     position_prior,
     stage_shares,
 )
@@ -466,9 +467,18 @@ def _write_predictions(out: Path, scene: SceneData, runs: Sequence[RunResult],
 
 
 def _controls(scene: SceneData) -> dict[str, dict[str, float | None]]:
-    """The attribution's controls on one scene: always "none", and the position-only prior."""
+    """The attribution's controls on one scene: always "none", and the position-only prior
+    (its entry also holds the Seg-Acc, Seg-AP and Frame-Acc of the prior's frame labels)."""
     n_classes = _label_topics(scene)
     prior = position_prior([d.labels for d in scene.train.documents], n_classes)
+    labels = [np.asarray(d.labels, dtype=np.int64) for d in scene.test.documents]
+    frames = [position_labels(y.size, prior) for y in labels]
+    segmentation = {
+        "seg_acc": segment_accuracy(labels, [z for z, _ in frames]).mean,
+        "seg_ap": segment_average_precision(labels, [z for z, _ in frames],
+                                            [c for _, c in frames]).mean,
+        "frame_acc": frame_accuracy(labels, [z for z, _ in frames]).mean,
+    }
     none, position = [], []
     for doc in scene.test.documents:
         truth = scene.truth_of(doc.name).forgotten_class
@@ -480,7 +490,7 @@ def _controls(scene: SceneData) -> dict[str, dict[str, float | None]]:
                          "top_classes": [] if c is None else [c], "retrieved_correct": right,
                          "fa_correct": right if truth else c is None,
                          "score": None if c is None else 0.0})
-    return {"none": stage_shares(none), "position": stage_shares(position)}
+    return {"none": stage_shares(none), "position": {**stage_shares(position), **segmentation}}
 
 
 def run_protocol(
@@ -589,7 +599,9 @@ def run_protocol(
     if out is not None:
         write_json(out / "results.json", results)
         none = {scene: a["none"]["fa_acc"] for scene, a in attribution.items()}
-        (out / "table.md").write_text(markdown_table(results, none=none) + "\n")
+        position = {scene: a["position"] for scene, a in attribution.items()}
+        (out / "table.md").write_text(markdown_table(results, none=none, position=position)
+                                      + "\n")
         write_json(out / "attribution.json", attribution)
         (out / "attribution.md").write_text(attribution_table(attribution) + "\n")
         if sweep_records:

@@ -142,10 +142,12 @@ def markdown_table(
     results: Mapping[str, Mapping[str, Mapping[str, Any]]],
     paper: Mapping[str, Mapping[str, Mapping[str, float | None]]] = PAPER_TABLE_I,
     none: Mapping[str, float | None] | None = None,
+    position: Mapping[str, Mapping[str, float | None]] | None = None,
 ) -> str:
     """Table I per scene: ours as ``mean ± std`` in percent, the paper's figure beside it;
     with ``none`` ({scene: FA-Acc of always answering "no forgotten action"}), a last row
-    for that baseline."""
+    for that baseline; with ``position`` ({scene: {metric: value}}, the position-only control
+    of :mod:`wbtm.eval.attribution`, no model), a row for it."""
     scenes: list[str] = []
     for per_scene in results.values():
         scenes += [s for s in per_scene if s not in scenes]
@@ -171,6 +173,10 @@ def markdown_table(
                     cell += f" ({_fmt(p)})"
                 cells.append(cell)
             lines.append(f"| {_title(method)} | " + " | ".join(cells) + " |")
+        if position is not None and position.get(scene) is not None:
+            cells = [_fmt(position[scene][k]) if position[scene].get(k) is not None else ""
+                     for k in METRICS]
+            lines.append("| position only (no model) | " + " | ".join(cells) + " |")
         if none is not None and none.get(scene) is not None:
             cells = [_fmt(none[scene]) if k == "fa_acc" else "" for k in METRICS]
             lines.append('| always "none" | ' + " | ".join(cells) + " |")
