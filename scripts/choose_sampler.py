@@ -35,11 +35,14 @@ import numpy as np
 import torch
 
 # (method, paper, overrides): the single changes on top of the paper's model (c = 1, as the
-# paper's sampler was chosen); "all" is the default preset (every temporal-coherence switch on,
-# c = 0.3, docs/design.md); "(c=1)" marks the rows measured before c was chosen, at c = 1; the
+# paper's sampler was chosen); "all" is every temporal-coherence switch on, c = 0.3, started as
+# the paper's model is (random topics and LDA sweeps: the default before the windowed start);
+# "windows" is today's default preset (the start from windowed word histograms, docs/design.md,
+# *Initialisation*); "(c=1)" marks the rows measured before c was chosen, at c = 1; the
 # "hmm" rows override the paper's HMM (HMMSpec's defaults; "sticky": a self-transition
 # pseudo-count of 100)
-_C1 = {"temporal_weight": 1.0}
+_R = {"init": "lda"}
+_C1 = {"temporal_weight": 1.0, **_R}
 CONFIGS = {
     "paper": ("wbtm", True, {}),
     "marginal": ("wbtm", True, {"z1_objects": "marginal"}),
@@ -47,31 +50,36 @@ CONFIGS = {
     "sharing": ("wbtm", True, {"object_sharing": 20.0}),
     "chain": ("wbtm", True, {"sticky_chain": True}),
     "chain+temper": ("wbtm", True, {"sticky_chain": True, "word_temper": "clip_overlap"}),
-    "all": ("wbtm", False, {}),
+    "all": ("wbtm", False, {**_R}),
     "all (c=1)": ("wbtm", False, _C1),
     "all, z2 summed out, no object chain (c=1)": ("wbtm", False, {
         "object_chain": False, "z1_objects": "marginal", **_C1}),
     "all, z2 summed out, no object chain, c=0.3": ("wbtm", False, {
-        "object_chain": False, "z1_objects": "marginal"}),
+        "object_chain": False, "z1_objects": "marginal", **_R}),
     "all, no object chain (c=1)": ("wbtm", False, {"object_chain": False, **_C1}),
-    "all c=3": ("wbtm", False, {"temporal_weight": 3.0}),
-    "all c=0.1": ("wbtm", False, {"temporal_weight": 0.1}),
-    "all c=0": ("wbtm", False, {"temporal_weight": 0.0}),
+    "all c=3": ("wbtm", False, {"temporal_weight": 3.0, **_R}),
+    "all c=0.1": ("wbtm", False, {"temporal_weight": 0.1, **_R}),
+    "all c=0": ("wbtm", False, {"temporal_weight": 0.0, **_R}),
     "all sharing=5 (c=1)": ("wbtm", False, {"object_sharing": 5.0, **_C1}),
     "all sharing=50 (c=1)": ("wbtm", False, {"object_sharing": 50.0, **_C1}),
-    "all eps fixed 0.01": ("wbtm", False, {"sample_switch": False}),
-    "all eps fixed 0.05": ("wbtm", False, {"sample_switch": False, "switch_prob": 0.05}),
-    "all K=12": ("wbtm", False, {"n_action_topics": 12}),
-    "all transitions": ("wbtm", False, {"transitions": True}),
-    "all K=15": ("wbtm", False, {"n_action_topics": 15}),
-    "all K=30": ("wbtm", False, {"n_action_topics": 30}),
-    "all K=40": ("wbtm", False, {"n_action_topics": 40}),
-    **{f"all temper x{m:g}": ("wbtm", False, {"word_temper_scale": m}) for m in (2.0, 4.0)},
+    "all eps fixed 0.01": ("wbtm", False, {"sample_switch": False, **_R}),
+    "all eps fixed 0.05": ("wbtm", False, {"sample_switch": False, "switch_prob": 0.05, **_R}),
+    "all K=12": ("wbtm", False, {"n_action_topics": 12, **_R}),
+    "all transitions": ("wbtm", False, {"transitions": True, **_R}),
+    "all K=15": ("wbtm", False, {"n_action_topics": 15, **_R}),
+    "all K=30": ("wbtm", False, {"n_action_topics": 30, **_R}),
+    "all K=40": ("wbtm", False, {"n_action_topics": 40, **_R}),
+    **{f"all temper x{m:g}": ("wbtm", False, {"word_temper_scale": m, **_R})
+       for m in (2.0, 4.0)},
+    "windows": ("wbtm", False, {}),
+    **{f"windows W={w}": ("wbtm", False, {"init_window": w}) for w in (15, 30, 100)},
     "catm paper": ("catm", True, {}),
-    "catm all": ("catm", False, {}),
+    "catm all": ("catm", False, {**_R}),
     "catm all (c=1)": ("catm", False, _C1),
-    "catm all K=12": ("catm", False, {"n_action_topics": 12}),
-    "catm all transitions": ("catm", False, {"transitions": True}),
+    "catm all K=12": ("catm", False, {"n_action_topics": 12, **_R}),
+    "catm all transitions": ("catm", False, {"transitions": True, **_R}),
+    "catm windows": ("catm", False, {}),
+    **{f"catm windows W={w}": ("catm", False, {"init_window": w}) for w in (15, 30, 100)},
     "hmm": ("hmm", True, {}),
     **{f"hmm w={w}": ("hmm", False, {"emission_weight": w}) for w in (0.5, 0.2, 0.1, 0.05)},
     **{f"hmm w={w} sticky": ("hmm", False, {"emission_weight": w,

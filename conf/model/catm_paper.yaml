@@ -10,3 +10,4 @@ sticky_chain: false
 z1_objects: conditional
 word_temper: none
 object_sharing: 0.0
+init: lda                           # random topics + train.init_lda_sweeps LDA sweeps

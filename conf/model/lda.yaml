@@ -33,3 +33,5 @@ object_sharing: 0.0
 object_chain: false
 transitions: false
 transition_prior: 0.5
+init: lda                           # random topics + train.init_lda_sweeps LDA sweeps (the paper's start)
+init_window: 60                     # init=windows: clips on each side of a clip in its window

@@ -34,3 +34,5 @@ object_sharing: 20.0                # phi12[k, p] shrunk toward object-topic p's
 object_chain: true                  # a sticky object-topic chain too (needs z1_objects: conditional)
 transitions: false                  # learned topic transitions in the chain (docs/design.md)
 transition_prior: 0.5               # Dirichlet concentration of each transition row
+init: windows                       # start: k-means of windowed word histograms (lda: random + LDA sweeps)
+init_window: 60                     # init=windows: clips on each side of a clip in its window

@@ -11,3 +11,4 @@ z1_objects: conditional
 word_temper: none
 object_sharing: 0.0
 object_chain: false
+init: lda                           # random topics + train.init_lda_sweeps LDA sweeps

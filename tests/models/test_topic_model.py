@@ -55,8 +55,10 @@ def test_presets_have_temporal_coherence_and_the_paper_model_without():
         assert (on.temporal_weight, off.temporal_weight) == (0.3, 1.0)  # docs/design.md
         assert (on.object_chain, on.z1_objects) == ((True, "conditional") if name == "wbtm"
                                                     else (False, "marginal"))
+        assert (on.init, off.init) == ("windows", "lda")  # docs/design.md, *Initialisation*
         assert off == replace(TopicModelSpec(name=name), use_objects=name == "wbtm")
     assert not preset("lda").sticky_chain and preset("lda").draw_dtype == "float32"
+    assert preset("lda").init == "lda"
 
 
 @pytest.mark.parametrize("name", ["default", "quick"])
@@ -249,6 +251,10 @@ def test_validation_messages():
         TopicModel(replace(spec, n_action_topics=1), QUICK).fit(corpus)
     with pytest.raises(ValueError, match="word_temper_scale: expected > 0, found 0"):
         TopicModel(replace(spec, word_temper_scale=0.0), QUICK).fit(corpus)
+    with pytest.raises(ValueError, match="model.init: expected one of"):
+        TopicModel(replace(spec, init="kmeans"), QUICK).fit(corpus)
+    with pytest.raises(ValueError, match="model.init_window: expected >= 1, found 0"):
+        TopicModel(replace(spec, init_window=0), QUICK).fit(corpus)
     with pytest.raises(ValueError, match="train.n_chains: expected >= 1, found 0"):
         TopicModel(spec, replace(QUICK, n_chains=0)).fit(corpus)
     nob = Corpus(tuple(replace(d, object_words=None) for d in corpus.documents),

@@ -588,8 +588,10 @@ def init_state(hyper: Hyper, batch: Batch, generator: torch.Generator, lda_sweep
                mu: torch.Tensor | None = None, sigma: torch.Tensor | None = None,
                time=None, eps: torch.Tensor | None = None,
                eps2: torch.Tensor | None = None,
-               trans: tuple[torch.Tensor, torch.Tensor] | None = None) -> SamplerState:
-    """Initial state (docs/design.md, *Initialisation*): random topics, ``lda_sweeps`` plain
+               trans: tuple[torch.Tensor, torch.Tensor] | None = None,
+               z1: torch.Tensor | None = None) -> SamplerState:
+    """Initial state (docs/design.md, *Initialisation*): random topics (or the action-topics
+    ``z1`` (V, C) given, e.g. :func:`wbtm.models.params.window_topics`), ``lda_sweeps`` plain
     LDA sweeps (alpha, beta; with the sticky chain, if the model has one, its eps kept at
     ``switch_prob``), v_d by inverse stick-breaking of the smoothed LDA proportions, mu / Sigma /
     theta by moments. Globals passed in (inference with fixed globals) are kept and used in the
@@ -599,7 +601,8 @@ def init_state(hyper: Hyper, batch: Batch, generator: torch.Generator, lda_sweep
     K, P = hyper.n_action_topics, hyper.n_object_topics
     dev = batch.human.device
     fixed = log_phi1 is not None
-    z1 = torch.randint(0, K, (V, C), generator=generator, device=dev) * batch.mask
+    z1 = (torch.randint(0, K, (V, C), generator=generator, device=dev) if z1 is None
+          else z1.to(dev)) * batch.mask
     if hyper.use_objects:
         z2 = torch.randint(0, P, (V, C), generator=generator, device=dev)
         z2 = torch.where(batch.mask if hyper.object_chain else batch.has_object, z2,

@@ -1,5 +1,6 @@
-"""Padding a :class:`~wbtm.features.corpus.Corpus` into the kernels' :class:`Batch`, and the
-per-video weights that go with it (the temporal weight of each video's time term).
+"""Padding a :class:`~wbtm.features.corpus.Corpus` into the kernels' :class:`Batch`, the
+per-video weights that go with it (the temporal weight of each video's time term), and the
+windowed start of the action-topics (:func:`window_topics`).
 
 The container types themselves live with the kernels (:mod:`wbtm.inference.state`).
 
@@ -12,9 +13,11 @@ import numpy as np
 import torch
 
 from wbtm.features.corpus import MISSING_WORD, Corpus, Document
+from wbtm.features.dictionary import kmeans, pairwise_sqdist_argmin
 from wbtm.inference.state import Batch
 
-__all__ = ["make_batch", "temporal_weights", "own_frame_share", "word_weight"]
+__all__ = ["make_batch", "temporal_weights", "own_frame_share", "word_weight",
+           "window_histograms", "window_topics"]
 
 
 def own_frame_share(document: Document) -> float:
@@ -80,3 +83,54 @@ def make_batch(corpus: Corpus, use_objects: bool, weight: float, mode: str,
                  has_object=torch.from_numpy(has_obj).to(dev),
                  times=torch.from_numpy(times).to(dev), mask=torch.from_numpy(mask).to(dev),
                  n_clips=torch.from_numpy(n).to(dev), temporal_weight=torch.from_numpy(tw).to(dev))
+
+
+def window_histograms(human: torch.Tensor, mask: torch.Tensor, n_words: int, window: int
+                      ) -> torch.Tensor:
+    """(V, C, n_words) float32: for every clip, the share of each human-word among the clips
+    within ``window`` positions of it (both sides, clipped to the video; padding ignored),
+    square-rooted (the Hellinger embedding, where Euclidean distance compares distributions).
+    Padded positions are all zero."""
+    V, C = human.shape
+    one_hot = torch.zeros(V, C + 1, n_words, dtype=torch.float32, device=human.device)
+    one_hot[:, 1:].scatter_(2, human[:, :, None], mask[:, :, None].to(torch.float32))
+    cum = one_hot.cumsum_(1)
+    pos = torch.arange(C, device=human.device)
+    # the window [n - window, n + window] of each clip: cum[hi] - cum[lo]; the padding adds 0
+    h = cum[:, (pos + window + 1).clamp_max(C)] - cum[:, (pos - window).clamp_min(0)]
+    h = h / h.sum(-1, keepdim=True).clamp_min(1.0)
+    return h.sqrt_() * mask[:, :, None]
+
+
+def window_topics(batch: Batch, n_words: int, n_topics: int, window: int,
+                  generator: torch.Generator, max_rows: int = 60_000, videos_per_block: int = 32
+                  ) -> torch.Tensor:
+    """(V, C) int64 starting action-topics (0 on padding): each clip's nearest of ``n_topics``
+    k-means centres (k-means++, :func:`wbtm.features.dictionary.kmeans`) of the clips'
+    :func:`window_histograms`, fitted on at most ``max_rows`` clips drawn with ``generator``.
+    Neighbouring clips share most of their window, so the topics start in runs, and the same
+    words in any video start in the same topic (docs/design.md, *Initialisation*). Built
+    ``videos_per_block`` videos at a time, so memory stays (block, C, n_words)."""
+    V, C = batch.n_videos, batch.n_positions
+    dev = batch.human.device
+    # k-means draws on the CPU; seeded from ``generator`` (which may live on a GPU)
+    cpu = torch.Generator().manual_seed(int(torch.randint(
+        2 ** 62, (1,), generator=generator, device=generator.device)))
+    total = int(batch.mask.sum())
+    take = torch.arange(total, device=dev) if total <= max_rows else torch.sort(
+        torch.randperm(total, generator=cpu)[:max_rows].to(dev)).values
+    rows, start = [], 0
+    for s in range(0, V, videos_per_block):
+        m = batch.mask[s:s + videos_per_block]
+        h = window_histograms(batch.human[s:s + videos_per_block], m, n_words, window)[m]
+        sel = take[(take >= start) & (take < start + h.shape[0])] - start
+        rows.append(h[sel])
+        start += h.shape[0]
+    centres = kmeans(torch.cat(rows), n_topics, cpu).centers
+    z = torch.zeros(V, C, dtype=torch.int64, device=dev)
+    for s in range(0, V, videos_per_block):
+        m = batch.mask[s:s + videos_per_block]
+        h = window_histograms(batch.human[s:s + videos_per_block], m, n_words, window)[m]
+        block = z[s:s + videos_per_block]
+        block[m] = pairwise_sqdist_argmin(h, centres)[0]
+    return z

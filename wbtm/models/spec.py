@@ -19,6 +19,7 @@ MODEL_NAMES = ("wbtm", "catm", "lda")
 TEMPORAL_WEIGHT_MODES = ("clip_overlap", "inverse_other_clips", "constant")
 Z1_OBJECTS = ("marginal", "conditional")
 WORD_TEMPERS = ("clip_overlap", "none")
+INITS = ("lda", "windows")
 
 
 @dataclass(frozen=True)
@@ -147,6 +148,16 @@ class TopicModelSpec:
         A are sampled every sweep. False: every fresh draw comes from pi1_d.
     transition_prior : float
         The symmetric Dirichlet concentration of each row of A (lam has the Beta prior of eps).
+    init : str
+        How :meth:`TopicModel.fit` starts the action-topics (docs/design.md, *Initialisation*):
+        ``"lda"``, random topics and ``train.init_lda_sweeps`` sweeps of plain LDA (the
+        authors' code); ``"windows"``, each clip's nearest of K k-means centres of the
+        human-word histograms of the clips within ``init_window`` positions of it, over the
+        training videos (:func:`wbtm.models.params.window_topics`), and no LDA sweep (they
+        would draw every clip's topic on its own again). Inference on new videos starts the
+        same way either way (from the word likelihoods under the learned globals).
+    init_window : int
+        ``init="windows"``: clips on each side of a clip in its window.
     """
 
     name: str = "wbtm"
@@ -182,6 +193,8 @@ class TopicModelSpec:
     object_chain: bool = False
     transitions: bool = False
     transition_prior: float = 0.5
+    init: str = "lda"
+    init_window: int = 60
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -234,10 +247,11 @@ class TrainSpec:
 
 
 _COHERENT = dict(sticky_chain=True, z1_objects="marginal", word_temper="clip_overlap",
-                 object_sharing=20.0, temporal_weight=0.3)
+                 object_sharing=20.0, temporal_weight=0.3, init="windows")
 """The temporal-coherence switches (docs/design.md, *Temporal coherence*) and the time weight
-c = 0.3 chosen with them (*Temporal weight*): the defaults of WBTM and CaTM, off (c = 1) in
-their ``paper=True`` presets and in LDA. WBTM also chains its object-topics, with z1 then
+c = 0.3 chosen with them (*Temporal weight*), and the windowed start (*Initialisation*): the
+defaults of WBTM and CaTM, off (c = 1, random start and LDA sweeps) in their ``paper=True``
+presets and in LDA. WBTM also chains its object-topics, with z1 then
 updated given z2 (``_OBJECT_CHAIN``); the object switches do nothing in CaTM."""
 _OBJECT_CHAIN = dict(object_chain=True, z1_objects="conditional")
 
@@ -319,6 +333,9 @@ def validate_spec(spec: TopicModelSpec) -> None:
            "model.transitions: needs model.sticky_chain=true (they are the chain's switches)")
     _check(spec.transition_prior > 0, f"model.transition_prior: expected > 0, "
                                       f"found {spec.transition_prior}")
+    _check(spec.init in INITS, f"model.init: expected one of {INITS}, found {spec.init!r}")
+    _check(spec.init_window >= 1, f"model.init_window: expected >= 1, "
+                                  f"found {spec.init_window}")
 
 
 def validate_train_spec(train: TrainSpec) -> None:

@@ -53,7 +53,13 @@ from wbtm.models.checkpoint import (
     save_checkpoint,
 )
 from wbtm.models.monitor import TrainingMonitor
-from wbtm.models.params import make_batch, own_frame_share, temporal_weights, word_weight
+from wbtm.models.params import (
+    make_batch,
+    own_frame_share,
+    temporal_weights,
+    window_topics,
+    word_weight,
+)
 from wbtm.models.spec import (
     TopicModelSpec,
     TrainSpec,
@@ -390,6 +396,9 @@ class TopicModel:
             n_acc = int(meta["n_acc"])
             start = int(meta["sweeps_done"])
             history = list(meta.get("history", []))
+        elif self.spec.init == "windows":
+            z1 = window_topics(batch, hyper.n_human_words, K, self.spec.init_window, gen)
+            state = gibbs.init_state(hyper, batch, gen, 0, z1=z1)
         else:
             state = gibbs.init_state(hyper, batch, gen, tr.init_lda_sweeps)
         own_monitor = monitor is None
