@@ -25,7 +25,7 @@ import torch
 
 from wbtm.features.corpus import Corpus, Document
 from wbtm.inference import gibbs
-from wbtm.models.params import make_batch
+from wbtm.models.params import make_batch, window_topics
 from wbtm.models.spec import preset
 from wbtm.models.topic_model import TopicModel
 
@@ -166,6 +166,15 @@ def _benchmark(quick: bool) -> list[dict]:
                          f"{naive_pos} positions, scaled to {C}); {scale}"})
     rows.append({"name": "wbtm_time_term_speedup", "value": t_naive / t_fast, "unit": "x",
                  "note": "naive / running, measured in the same run"})
+    spec = preset("wbtm")
+    t_start = _best(lambda b=batch: window_topics(b, Nw, K, spec.init_window,
+                                            torch.Generator().manual_seed(0)), 1)
+    rows.append({"name": "wbtm_window_start", "value": t_start, "unit": "s/chain",
+                 "note": f"the windowed start of one chain (model.init=windows, W = "
+                         f"{spec.init_window}: window histograms and k-means); {scale}; CPU "
+                         f"time (wall {_WALL[0]:.1f} s)"})
+    rows.append({"name": "wbtm_window_start_in_sweeps", "value": t_start / t_fast,
+                 "unit": "sweeps", "note": "the start's time in default sweeps, same run"})
     del state, batch
     # LDA mode vs tomotopy on the same human-word ids
     h_corpus = Corpus(tuple(Document(name=d.name, human_words=d.human_words,
