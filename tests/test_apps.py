@@ -90,6 +90,12 @@ def test_simulate_replaces_a_dataset_only_when_told(tmp_path):
     summary = _summary(tmp_path / "r1")
     assert summary["status"] == "ok" and summary["videos"] == {"office": 1}
     assert summary["outputs"]["dataset"] == str(out)
+    # the releases the simulated frames came from, as installed
+    from importlib.metadata import version
+    assert summary["versions"]["numpy"] == version("numpy")
+    assert summary["versions"]["opencv-python-headless"] == version("opencv-python-headless")
+    assert set(summary["versions"]) == {"python", "torch", "numpy", "scipy", "scikit-image",
+                                        "opencv-python-headless"}
     again = _run("simulate", *TINY_SIM, "sim.seed=5", f"out={out}",
                  f"hydra.run.dir={tmp_path / 'r2'}", cwd=tmp_path)
     line = _one_line_error(again, "simulate")

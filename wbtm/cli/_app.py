@@ -106,10 +106,31 @@ def _hydra_node(name: str) -> dict[str, Any]:
     }}
 
 
+# the installed releases a run's figures can depend on (summary.json): simulated frames, object
+# features and draws come from them, and a figure measured with others may not reproduce
+# (docs/results.md, *The `bench` preset (test split)*)
+_LIBRARIES = ("torch", "numpy", "scipy", "scikit-image", "opencv-python-headless")
+
+
+def library_versions() -> dict[str, str | None]:
+    """Python's and each of ``_LIBRARIES``' installed version (None: not installed)."""
+    import platform
+    from importlib.metadata import PackageNotFoundError, version
+
+    out: dict[str, str | None] = {"python": platform.python_version()}
+    for name in _LIBRARIES:
+        try:
+            out[name] = version(name)
+        except PackageNotFoundError:
+            out[name] = None
+    return out
+
+
 def write_summary(**fields: Any) -> Path:
     """Write ``summary.json`` in the run directory: the app, its command-line overrides, the
-    run directory, the time and wbtm version, then ``fields`` (what it ran on, headline
-    figures, where the outputs are). Returns its path."""
+    run directory, the time, the wbtm version and the library versions
+    (:func:`library_versions`), then ``fields`` (what it ran on, headline figures, where the
+    outputs are). Returns its path."""
     from hydra.core.hydra_config import HydraConfig
 
     from wbtm import __version__
@@ -118,7 +139,7 @@ def write_summary(**fields: Any) -> Path:
     hc = HydraConfig.get()
     doc = {"app": f"wbtm-{hc.job.name}", "overrides": list(hc.overrides.task),
            "run_dir": str(output_dir()), "finished": time.strftime("%Y-%m-%dT%H:%M:%S"),
-           "wbtm": __version__, **fields}
+           "wbtm": __version__, "versions": library_versions(), **fields}
     path = output_dir() / "summary.json"
     atomic_write_bytes(path, (json.dumps(doc, indent=1, default=str) + "\n").encode())
     return path
