@@ -14,7 +14,7 @@ import platform
 import time
 from dataclasses import dataclass, field
 
-from wbtm.cli._app import hydra_app, output_dir, write_summary
+from wbtm.cli._app import hydra_app, library_versions, output_dir, write_summary
 
 __all__ = ["main", "BenchApp", "SUITES"]
 
@@ -87,9 +87,9 @@ def main(cfg) -> int:
         torch.set_num_threads(int(cfg.threads))
     rows = run_suites(list(cfg.suites), bool(cfg.quick))
     print(format_rows(rows))
-    info = {"machine": platform.processor() or platform.machine(), "python":
-            platform.python_version(), "torch": torch.__version__, "threads":
-            torch.get_num_threads(), "date": time.strftime("%Y-%m-%d"), "quick": bool(cfg.quick)}
+    info = {"machine": platform.processor() or platform.machine(), **library_versions(),
+            "threads": torch.get_num_threads(), "date": time.strftime("%Y-%m-%d"),
+            "quick": bool(cfg.quick)}
     path = output_dir() / "bench.json"
     path.write_text(json.dumps({"info": info, "rows": rows}, indent=1))
     write_summary(status="ok", suites=sorted({r["suite"] for r in rows}), figures=len(rows),
