@@ -13,6 +13,7 @@ from wbtm.features.objects import (
     box_descriptor,
     box_iou,
     clip_object_features,
+    orientation_bins,
     track_objects,
 )
 from wbtm.features.spec import FeaturesSpec, ObjectSpec
@@ -168,6 +169,58 @@ def test_descriptor_is_finite_and_discriminative():
     assert np.isfinite(empty).all()
     # metric size: 24 px at 1.5 m with f = 180 px is 0.2 m
     assert a[-3] == pytest.approx(0.2, rel=1e-3)
+
+
+def test_orientation_bins_hand_worked_on_the_edges():
+    # the eight axis and diagonal directions lie on bin edges: each belongs to the bin above
+    g = np.float32(3.0)
+    d = np.array([[g, 0], [g, g], [0, g], [-g, g], [-g, 0], [-g, -g], [0, -g], [g, -g]])
+    gx, gy = d[:, 0].astype(np.float32), d[:, 1].astype(np.float32)
+    assert orientation_bins(gx, gy, 8, signed=True).tolist() == [0, 1, 2, 3, 4, 5, 6, 7]
+    assert orientation_bins(gx, gy, 4, signed=False).tolist() == [0, 1, 2, 3, 0, 1, 2, 3]
+    # 9 bins of 20 degrees: 45 -> 2, 90 -> 4, 135 -> 6
+    assert orientation_bins(gx, gy, 9, signed=False).tolist() == [0, 2, 4, 6, 0, 2, 4, 6]
+    assert orientation_bins(np.zeros(2), np.zeros(2), 8, signed=True).tolist() == [0, 0]
+    with pytest.raises(ValueError, match="even number"):
+        orientation_bins(gx, gy, 9, signed=True)
+
+
+def test_orientation_bins_equal_arctan2_off_the_edges():
+    rng = np.random.default_rng(1)
+    gx, gy = rng.normal(size=(2, 20000)).astype(np.float32)
+    for bins, signed in ((8, True), (9, False)):
+        period = 2 * np.pi if signed else np.pi
+        ang = np.mod(np.arctan2(gy.astype(np.float64), gx.astype(np.float64)), period)
+        ref = np.minimum((ang / period * bins).astype(np.int64), bins - 1)
+        assert np.array_equal(orientation_bins(gx, gy, bins, signed), ref)
+
+
+def test_descriptor_does_not_depend_on_the_cpu_extensions_numpy_uses(tmp_path):
+    """Quantised depth has gradients on the bin edges (a plane rising 1 mm per pixel in both
+    directions): the descriptor must be the same with numpy's AVX-512 kernels switched off.
+    With arctan2 binning it was not, on AVX-512 hosts (the check cannot fail on others)."""
+    import os
+    import subprocess
+    import sys
+
+    code = (
+        "import numpy as np, sys\n"
+        "from wbtm.features.objects import box_descriptor\n"
+        "i, j = np.indices((24, 24))\n"
+        "z = 1.2 + 0.001 * (i + j)\n"
+        "rgb = np.dstack([(i * 10 % 256).astype(np.uint8), (j * 10 % 256).astype(np.uint8),"
+        " np.full((24, 24), 90, np.uint8)])\n"
+        "np.save(sys.argv[1], box_descriptor(rgb, z, np.ones_like(z, bool), 180.0, 180.0))\n")
+    env = dict(os.environ)
+    runs = []
+    for name, disabled in (("native", ""), ("avx2", "X86_V4 AVX512_ICL AVX512_SPR")):
+        env["NPY_DISABLE_CPU_FEATURES"] = disabled
+        out = tmp_path / f"{name}.npy"
+        subprocess.run([sys.executable, "-c", code, str(out)], env=env, check=True,
+                       capture_output=True)
+        runs.append(np.load(out))
+    assert np.array_equal(runs[0], runs[1])
+    assert runs[0][62:70].sum() == pytest.approx(1.0)   # the depth-gradient block is in use
 
 
 def test_clips_after_a_track_ends_do_not_index_past_it():

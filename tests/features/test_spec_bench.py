@@ -35,6 +35,15 @@ def test_spec_hash_parts():
     assert FeaturesSpec.from_dict(a.to_dict()) == a
 
 
+def test_spec_hash_changes_with_the_algorithm_version(monkeypatch):
+    import wbtm.features.spec as spec_module
+
+    before = spec_hash(FeaturesSpec()), spec_hash(FeaturesSpec(), "video")
+    monkeypatch.setattr(spec_module, "ALGORITHM_VERSION", spec_module.ALGORITHM_VERSION + 1)
+    after = spec_hash(FeaturesSpec()), spec_hash(FeaturesSpec(), "video")
+    assert before[0] != after[0] and before[1] != after[1]
+
+
 def test_spec_validation_names_the_field():
     with pytest.raises(ValueError, match="features.clip_length"):
         FeaturesSpec(clip_length=1)

@@ -45,6 +45,7 @@ Shapes: T frames, N tracks, M track-frames (rows of all tracks), Dd descriptor d
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 
@@ -169,12 +170,44 @@ class Candidate:
 # ----------------------------------------------------------------------------- descriptor
 
 
+def _edge_directions(bins: int, period: float) -> np.ndarray:
+    """(bins - 1, 2) unit vectors of the inner bin edges b * period / bins (b = 1 .. bins - 1),
+    rounded to 12 digits so that the last bit of the C library's cos and sin cannot move them."""
+    t = np.arange(1, bins) * (period / bins)
+    return np.round(np.stack([np.cos(t), np.sin(t)], axis=1), 12)
+
+
+def orientation_bins(gx: np.ndarray, gy: np.ndarray, bins: int, signed: bool) -> np.ndarray:
+    """Bin index (int64, shape of ``gx``) of each gradient's orientation.
+
+    Bin b holds the angles in [b, b + 1) x period / bins, period 2 pi (``signed``) or pi (the
+    direction only). The bins are found by the signs of cross products with the bin edges in
+    float64, not by ``arctan2``: numpy's SIMD ``arctan2`` differs in the last bit between CPUs
+    (AVX2 and AVX-512 builds), and gradients that lie on an edge, such as the diagonals of
+    quantised depth, then fell into different bins on different machines. Here a gradient
+    within 1e-12 rad of an edge belongs to the bin above it, on every CPU; a zero gradient to
+    bin 0 (it carries no weight).
+    """
+    if signed and bins % 2:
+        raise ValueError(f"a signed orientation histogram needs an even number of bins, got {bins}")
+    x = np.asarray(gx, dtype=np.float64)
+    y = np.asarray(gy, dtype=np.float64)
+    # fold into the half-plane [0, pi); signed gradients there take the upper half of the bins
+    lower = (y < 0) | ((y == 0) & (x < 0))
+    x, y = np.where(lower, -x, x), np.where(lower, -y, y)
+    half = bins // 2 if signed else bins
+    edges = _edge_directions(half, np.pi)
+    # sin(angle - edge) * |g|: >= 0 when the angle is at or above the edge (both in [0, pi))
+    cross = edges[:, 0, None] * y.reshape(1, -1) - edges[:, 1, None] * x.reshape(1, -1)
+    tol = 1e-12 * np.sqrt(x * x + y * y).reshape(1, -1)
+    b = (cross >= -tol).sum(axis=0).reshape(x.shape)
+    b[(x == 0) & (y == 0)] = 0
+    return b + half * lower if signed else b
+
+
 def _orient_hist(gx: np.ndarray, gy: np.ndarray, bins: int, signed: bool) -> np.ndarray:
-    mag = np.hypot(gx, gy)
-    ang = np.arctan2(gy, gx)
-    period = 2 * np.pi if signed else np.pi
-    ang = np.mod(ang, period)
-    b = np.minimum((ang / period * bins).astype(np.int64), bins - 1)
+    mag = np.sqrt(gx.astype(np.float64) ** 2 + gy.astype(np.float64) ** 2)
+    b = orientation_bins(gx, gy, bins, signed)
     return np.bincount(b.ravel(), weights=mag.ravel(), minlength=bins)
 
 
@@ -239,7 +272,8 @@ def box_descriptor(rgb: np.ndarray, z: np.ndarray, valid: np.ndarray, fx: float,
     dzy = cv2.Sobel(dep, cv2.CV_32F, 0, 1, ksize=3) / 8.0 / pitch_y
     dg = _orient_hist(dzx, dzy, _DGRAD_BINS, signed=True)
     parts.append(_l1(dg))
-    parts.append(np.array([float(np.tanh(np.hypot(dzx, dzy).mean()))]))
+    parts.append(np.array([math.tanh(float(np.sqrt(dzx.astype(np.float64) ** 2
+                                                   + dzy.astype(np.float64) ** 2).mean()))]))
     nrm = np.stack([-dzx, -dzy, np.ones_like(dzx)], axis=-1)
     nrm /= np.linalg.norm(nrm, axis=-1, keepdims=True)
     q = np.minimum(((nrm[..., :2] + 1.0) / 2.0 * _NORMAL_BINS).astype(np.int64), _NORMAL_BINS - 1)

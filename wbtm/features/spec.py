@@ -197,10 +197,13 @@ class FeaturesSpec:
 
 # Settings that change no feature value: left out of the cache key.
 _NOT_IN_KEY = ("n_jobs", "device")
+# Raised whenever the code computes different features from the same settings, so that cached
+# features of an earlier release are recomputed (2: orientation bins found without arctan2).
+ALGORITHM_VERSION = 2
 
 
 def spec_hash(spec: FeaturesSpec, part: str = "all") -> str:
-    """Stable hex digest of the settings that change the results.
+    """Stable hex digest of the settings that change the results, and of ``ALGORITHM_VERSION``.
 
     ``part`` ``"video"``: only what per-video extraction depends on (clips, skeleton and object
     settings), so dictionary settings can change without re-extracting; ``"all"``: everything
@@ -213,5 +216,6 @@ def spec_hash(spec: FeaturesSpec, part: str = "all") -> str:
         d = {k: d[k] for k in ("clip_length", "clip_step", "skeleton", "objects")}
     elif part != "all":
         raise ValueError(f"part must be 'video' or 'all', found {part!r}")
+    d["algorithm"] = ALGORITHM_VERSION
     blob = json.dumps(d, sort_keys=True, separators=(",", ":")).encode()
     return hashlib.sha256(blob).hexdigest()[:16]
