@@ -17,7 +17,7 @@ from wbtm.detection.locate import LocateSpec
 from wbtm.detection.spec import DetectSpec
 from wbtm.eval.attribution import position_labels, position_prior
 from wbtm.eval.metrics import frame_accuracy
-from wbtm.eval.protocol import SceneData, evaluate_run, run_protocol
+from wbtm.eval.protocol import SceneData, evaluate_run, run_protocol, with_corpus
 from wbtm.eval.report import aggregate
 from wbtm.eval.spec import EvalSpec
 from wbtm.features.corpus import MISSING_WORD, Corpus, Document
@@ -250,6 +250,47 @@ def test_run_protocol_writes_the_run_directory(tmp_path):
     assert len(runs_logged) == 12 and runs_logged[0].startswith("office hmm seed 0 K 3")
     pictures = [x for x in logged if "reminded of" in x]
     assert pictures and all(x.endswith(".png") and "put-back-book" in x for x in pictures)
+
+
+def test_each_seed_can_read_the_words_of_its_own_dictionaries(tmp_path):
+    """reseed gives every seed, K sweep included, the scene it trains and scores on; a seed
+    whose dictionary gave classes 2 and 3 one word (so one planted topic) scores lower."""
+    scene = make_scene()
+
+    def drawn(seed):
+        docs = [replace(d, human_words=np.minimum(d.human_words, 2 - seed))
+                for d in scene.train.documents + scene.test.documents]
+        return Corpus(tuple(reversed(docs)), 3, 1)   # another order: documents go by name
+
+    seen = []
+
+    class Recording(PlantedTopics):
+        def fit(self, corpus):
+            seen.append((self.seed, max(int(d.human_words.max()) for d in corpus.documents)))
+            return self
+
+    def factory(method, seed, n_action_topics, scene):
+        est = Recording()
+        est.seed = seed
+        return est
+
+    def reseed(scene, seed):
+        return with_corpus(scene, drawn(seed))
+
+    spec = EvalSpec(methods=("wbtm",), seeds=(0, 1), n_action_topics_sweep=(3,), n_pictures=0,
+                    write_predictions=False)
+    run_protocol([scene], factory, spec, PAPER, tmp_path, None, reseed)
+    assert seen == [(0, 2), (1, 1), (0, 2), (1, 1)]  # the highest word: 2 - seed
+    runs = [json.loads(x) for x in (tmp_path / "runs.jsonl").read_text().splitlines()]
+    acc = {r["seed"]: r["metrics"]["frame_acc"] for r in runs if r["n_action_topics"] is None}
+    assert acc[0] == 1.0 and acc[1] < 1.0
+    with pytest.raises(ValueError, match="lacks 1 of its videos"):
+        with_corpus(scene, Corpus(scene.train.documents + scene.test.documents[1:], 3, 1))
+    # oracle segments read the labels, not the words: no reseed
+    seen.clear()
+    run_protocol([scene], factory, EvalSpec(oracle="labels", n_pictures=0, write_predictions=False),
+                 ONE_STRUCTURE, tmp_path / "oracle", None,
+                 lambda *a: pytest.fail("reseed called for oracle segments"))
 
 
 def test_aggregate_mean_std_and_nulls():

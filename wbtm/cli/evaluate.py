@@ -127,7 +127,7 @@ def main(cfg) -> int:
     from wbtm.data import open_dataset
     from wbtm.data.spec import DataSpec
     from wbtm.detection.spec import DetectSpec
-    from wbtm.eval.protocol import run_protocol, scene_data
+    from wbtm.eval.protocol import run_protocol, scene_data, with_corpus
     from wbtm.eval.spec import EvalSpec
     from wbtm.features.pipeline import build_corpus
     from wbtm.features.spec import FeaturesSpec
@@ -158,9 +158,14 @@ def main(cfg) -> int:
                               f"({sorted(dataset.scenes)})")
         corpus, _ = build_corpus(dataset, name, features, cache_dir=cache)
         scenes.append(scene_data(dataset, name, corpus))
+    reseed = None
+    if spec.redraw_dictionaries:
+        def reseed(scene, seed):
+            drawn = dataclasses.replace(features, seed=features.seed + seed)
+            return with_corpus(scene, build_corpus(dataset, scene.name, drawn, cache_dir=cache)[0])
     run = output_dir()
     results = run_protocol(scenes, make_factory(models, train, cfg.n_object_topics), spec,
-                           detect_spec, run, log.info)
+                           detect_spec, run, log.info, reseed)
     print((run / "table.md").read_text())
     headline = {method: {scene: {key: r[key] for key in ("frame_acc", "fa_acc", "fo_acc")}
                          for scene, r in per_scene.items()}

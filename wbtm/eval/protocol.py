@@ -209,6 +209,21 @@ class RunResult:
         return self.calibration.threshold
 
 
+def with_corpus(scene: SceneData, corpus: Corpus) -> SceneData:
+    """``scene`` with its training and test documents taken from ``corpus`` (by name): the same
+    videos, truth and frames read through other words, such as another seed's dictionaries."""
+    docs = {d.name: d for d in corpus.documents}
+    missing = [d.name for d in scene.train.documents + scene.test.documents if d.name not in docs]
+    if missing:
+        raise ValueError(f"scene {scene.name!r}: the corpus lacks {len(missing)} of its videos "
+                         f"({missing[:3]})")
+
+    def part(c: Corpus) -> Corpus:
+        return replace(corpus, documents=tuple(docs[d.name] for d in c.documents))
+
+    return replace(scene, train=part(scene.train), test=part(scene.test))
+
+
 def scene_data(dataset: Any, scene: str, corpus: Corpus, cache_videos: int = 8) -> SceneData:
     """Evaluation inputs of ``scene`` from a dataset and the scene's corpus.
 
@@ -500,10 +515,14 @@ def run_protocol(
     detect_spec: DetectSpec,
     out_dir: str | Path | None = None,
     log: Callable[[str], None] | None = None,
+    reseed: Callable[[SceneData, int], SceneData] | None = None,
 ) -> dict[str, Any]:
     """Train and score every method of ``spec`` on every scene over ``spec.seeds`` (with
     ``spec.oracle`` other than "none": detection on oracle or supervised segments, no model, one
     run per scene).
+
+    ``reseed(scene, seed)``, when given, returns the scene that seed trains and scores on (the
+    same videos and truth, the words of that seed's dictionaries: ``spec.redraw_dictionaries``).
 
     Returns ``results.json``'s dict (:func:`wbtm.eval.report.aggregate`); with ``out_dir`` also
     writes the files listed in the module docstring.
@@ -569,13 +588,16 @@ def run_protocol(
                             f"{named[video]}: {path}")
         return res, rec
 
+    def seeded(scene: SceneData, seed: int) -> SceneData:
+        return scene if reseed is None or oracle else reseed(scene, seed)
+
     for scene in scenes:
         scene_runs = []
         attribution[scene.name] = {}
         for method in methods:
             dets = []
             for seed in seeds:
-                done = one(scene, method, seed, None, True)
+                done = one(seeded(scene, seed), method, seed, None, True)
                 if done is None:
                     break
                 res, rec = done
@@ -585,7 +607,7 @@ def run_protocol(
             else:
                 for k in spec.n_action_topics_sweep if not oracle else ():
                     for seed in seeds:
-                        done = one(scene, method, seed, k, False)
+                        done = one(seeded(scene, seed), method, seed, k, False)
                         if done is not None:
                             sweep_records.append(done[1])
             if dets:
