@@ -3,7 +3,7 @@
 # windows) are constants in the code, not settings.
 methods: [hmm, lda, catm, wbtm]
 seeds: [0, 1, 2]
-redraw_dictionaries: false   # true: seed s also fits its own dictionaries (features.seed + s)
+redraw_dictionaries: true    # seed s fits its own dictionaries (features.seed + s); false: one pair
 oracle: none                 # none | labels (true segments) | supervised (a supervised HMM's): no model
 n_action_topics_sweep: []    # e.g. [10, 15, 20, 25] for the metric-vs-K plots (Figs. 6-7)
 n_pictures: 3

@@ -24,7 +24,7 @@ def test_skeleton_only_dataset(tmp_path):
            "test_forgotten:1}]", "sim.duration_scale=0.12", "sim.max_actions=3",
            "sim.render=false", "sim.n_jobs=1", "sim.progress=false",
            "features.n_human_words=16", "features.kmeans_iters=10",
-           "features.human_pca_dims=16", "train=quick", "eval.seeds=[0]", "eval.n_pictures=0",
+           "features.human_pca_dims=16", "train=quick", "eval.seeds=[0,1]", "eval.n_pictures=0",
            f"cache_dir={tmp_path / 'cache'}", f"hydra.run.dir={run}"]
     env = dict(os.environ, OMP_NUM_THREADS="1", HYDRA_FULL_ERROR="1")
     proc = subprocess.run(cmd, cwd=tmp_path, env=env, capture_output=True, text=True,
@@ -38,9 +38,11 @@ def test_skeleton_only_dataset(tmp_path):
         r = scenes["office"]
         assert r["fo_acc"] is None and r["std"]["fo_acc"] is None, method
         assert 0.0 <= r["frame_acc"] <= 1.0 and 0.0 <= r["fa_acc"] <= 1.0, method
-        assert r["seeds"] == 1
+        assert r["seeds"] == 2
     runs = [json.loads(line) for line in (run / "runs.jsonl").read_text().splitlines()]
     assert {r["method"] for r in runs} == {"catm", "hmm", "lda"}
+    # each seed read the words of its own dictionaries (eval.redraw_dictionaries, the default)
+    assert sorted((r["seed"], r["dictionary_seed"]) for r in runs) == [(0, 0)] * 3 + [(1, 1)] * 3
     for r in runs:  # no labelled forgotten training video: pseudo calibration, nothing to check
         assert r["calibration"]["rule"] == "pseudo" and r["labelled_check"] is None, r
         assert r["calibration"]["n_negative"] == 4, r

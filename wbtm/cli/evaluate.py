@@ -160,9 +160,18 @@ def main(cfg) -> int:
         scenes.append(scene_data(dataset, name, corpus))
     reseed = None
     if spec.redraw_dictionaries:
+        drawn = {}  # (scene, seed) -> corpus, kept for the scene being run only
+
         def reseed(scene, seed):
-            drawn = dataclasses.replace(features, seed=features.seed + seed)
-            return with_corpus(scene, build_corpus(dataset, scene.name, drawn, cache_dir=cache)[0])
+            if seed == 0:  # features.seed itself: the scene as built above
+                return scene
+            key = (scene.name, seed)
+            if key not in drawn:
+                for old in [k for k in drawn if k[0] != scene.name]:
+                    del drawn[old]
+                f = dataclasses.replace(features, seed=features.seed + seed)
+                drawn[key] = build_corpus(dataset, scene.name, f, cache_dir=cache)[0]
+            return with_corpus(scene, drawn[key])
     run = output_dir()
     results = run_protocol(scenes, make_factory(models, train, cfg.n_object_topics), spec,
                            detect_spec, run, log.info, reseed)

@@ -555,6 +555,7 @@ def run_protocol(
                            spec.n_pictures if main else 0)
         t2 = time.perf_counter()
         rec = {"method": method, "scene": scene.name, "seed": seed,
+               "dictionary_seed": scene.train.meta.get("spec", {}).get("seed"),
                "n_action_topics": n_topics, "fitted_n_action_topics": res.n_action_topics,
                "metrics": res.metrics, "train_frame_acc": res.train_frame_acc,
                "threshold": res.threshold, "calibration": res.calibration.to_dict(),

@@ -30,10 +30,10 @@ class EvalSpec:
         One training run per seed, per method and scene; results report mean and std.
     redraw_dictionaries : bool
         Seed s also fits its own human and object dictionaries (k-means seeded with
-        ``features.seed + s``), so that the spread over seeds holds the dictionary's draw too;
-        False: every seed reads the words of one pair of dictionaries (``features.seed``).
-        Measured on ``bench``: the draw moves a method's Frame-Acc by as much as the sampler's
-        seed does (docs/results.md, *The `bench` preset (test split)*).
+        ``features.seed + s``), so that the spread over seeds holds the dictionary's draw too
+        (the default); False: every seed reads the words of one pair of dictionaries
+        (``features.seed``). Measured on ``bench``: the draw moves a method's Frame-Acc by as
+        much as the sampler's seed does (docs/results.md, *The `bench` preset (test split)*).
     oracle : {"none", "labels", "supervised"}
         ``"labels"``: detection on oracle segments, the query's and the training videos' topics
         taken from the ground-truth classes (topic = class), so that detection is measured
@@ -54,7 +54,7 @@ class EvalSpec:
 
     methods: tuple[str, ...] = METHODS
     seeds: tuple[int, ...] = (0, 1, 2)
-    redraw_dictionaries: bool = False
+    redraw_dictionaries: bool = True
     oracle: str = "none"
     n_action_topics_sweep: tuple[int, ...] = ()
     n_pictures: int = 3
