@@ -172,7 +172,8 @@ class Candidate:
 
 def _edge_directions(bins: int, period: float) -> np.ndarray:
     """(bins - 1, 2) unit vectors of the inner bin edges b * period / bins (b = 1 .. bins - 1),
-    rounded to 12 digits so that the last bit of the C library's cos and sin cannot move them."""
+    rounded to 12 digits so that the last bit of numpy's cos and sin (SIMD kernels that differ
+    between CPUs) cannot move them."""
     t = np.arange(1, bins) * (period / bins)
     return np.round(np.stack([np.cos(t), np.sin(t)], axis=1), 12)
 

@@ -197,7 +197,7 @@ class FeaturesSpec:
 
 # Settings that change no feature value: left out of the cache key.
 _NOT_IN_KEY = ("n_jobs", "device")
-# Raised whenever the code computes different features from the same settings, so that cached
+# Incremented whenever the code computes different features from the same settings, so that cached
 # features of an earlier release are recomputed (2: orientation bins found without arctan2).
 ALGORITHM_VERSION = 2
 
